@@ -56,7 +56,9 @@ class AlarmRegion:
         return int(self.cells.size)
 
 
-def extract_alarms(logodds: np.ndarray, cell_xyz: np.ndarray | None, threshold: float, geometry=None) -> list[AlarmRegion]:  # noqa: ANN001
+def extract_alarms(
+    logodds: np.ndarray, cell_xyz: np.ndarray | None, threshold: float, geometry=None
+) -> list[AlarmRegion]:
     """Connected regions over ``threshold`` and their eq. (16) statistics.
 
     Args:
@@ -83,19 +85,26 @@ def extract_alarms(logodds: np.ndarray, cell_xyz: np.ndarray | None, threshold: 
         nx = logodds.shape[1]
         r, c = np.divmod(flat, nx)
         res, (x0, y0) = geometry.resolution_m, geometry.origin_m
-        xyz = np.column_stack([x0 + (c + 0.5) * res, y0 + (r + 0.5) * res, geometry.elevation_m.ravel()[flat]])
+        xyz = np.column_stack(
+            [x0 + (c + 0.5) * res, y0 + (r + 0.5) * res, geometry.elevation_m.ravel()[flat]]
+        )
     order = np.argsort(lab, kind="stable")
     lab, flat, p, xyz = lab[order], flat[order], p[order], xyz[order]
     starts = np.searchsorted(lab, np.arange(1, n_labels))
     ends = np.append(starts[1:], lab.size)
     mass = np.add.reduceat(p, starts)
-    mean = np.add.reduceat(p[:, None] * xyz, starts) / mass[:, None]  # eq. (16)
-    regions = []
-    for k in range(n_labels - 1):
-        s, e = starts[k], ends[k]
-        d = xyz[s:e] - mean[k]
-        cov = (p[s:e, None] * d).T @ d / mass[k]  # second central moments of R
-        regions.append(AlarmRegion(flat[s:e].copy(), mean[k], cov, float(mass[k]), float(p[s:e].max())))
+    # Moments about each region's first cell (small numbers, no cancellation), then centred.
+    ref = np.repeat(xyz[starts], ends - starts, axis=0)
+    d = xyz - ref
+    m1 = np.add.reduceat(p[:, None] * d, starts) / mass[:, None]
+    m2 = np.add.reduceat(p[:, None, None] * d[:, :, None] * d[:, None, :], starts)
+    mean = xyz[starts] + m1  # eq. (16): probability-weighted mean of the region
+    cov = m2 / mass[:, None, None] - m1[:, :, None] * m1[:, None, :]  # second central moments
+    peak = np.maximum.reduceat(p, starts)
+    regions = [
+        AlarmRegion(flat[s:e], mean[k], cov[k], float(mass[k]), float(peak[k]))
+        for k, (s, e) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True))
+    ]
     regions.sort(key=lambda a: -a.mass)
     return regions
 
@@ -179,9 +188,11 @@ class AlarmTracker:
 
     def due(self, time_s: float) -> bool:
         """Whether an evaluation is due at ``time_s``."""
-        return self._last_eval_s is None or time_s - self._last_eval_s >= self.config.period_s - 1e-9
+        return (
+            self._last_eval_s is None or time_s - self._last_eval_s >= self.config.period_s - 1e-9
+        )
 
-    def update(self, grid, force: bool = False) -> list[Alarm]:  # noqa: ANN001
+    def update(self, grid, force: bool = False) -> list[Alarm]:
         """Evaluate the grid if ``period_s`` has elapsed (or ``force``); returns live alarms."""
         if not (force or self.due(grid.time_s)):
             return self.live
@@ -249,5 +260,8 @@ class AlarmTracker:
             alarm.region = reg
             alarm.history.append((time_s, reg.mean_m, reg.covariance_m2, reg.mass, reg.peak))
             alarm._streak = alarm._streak + 1 if reg.peak >= self.config.confirm_probability else 0
-            if alarm.status is AlarmStatus.RAISED and alarm._streak >= self.config.confirm_evaluations:
+            if (
+                alarm.status is AlarmStatus.RAISED
+                and alarm._streak >= self.config.confirm_evaluations
+            ):
                 alarm.status = AlarmStatus.CONFIRMED

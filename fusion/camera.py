@@ -100,7 +100,9 @@ class PinholeCamera:
         return (u >= -0.5) & (u < self.width - 0.5) & (v >= -0.5) & (v < self.height - 0.5)
 
 
-def project_points(camera: PinholeCamera, pose: Pose, xyz_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def project_points(
+    camera: PinholeCamera, pose: Pose, xyz_m: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (14): pixels (N, 2) and depths along the optical axis (N,) of world points (N, 3)."""
     pc = pose.world_to_sensor(xyz_m)
     return camera.project(pc), pc[:, 2]
@@ -155,7 +157,9 @@ IR_CAMERA = CameraSensorModel(p_d=1.0, p_f=0.10)
 VISUAL_CAMERA = CameraSensorModel(p_d=0.90, p_f=0.03)
 
 
-def camera_log_ratio(model: CameraSensorModel, fire_fraction: np.ndarray, distance_m: np.ndarray) -> np.ndarray:
+def camera_log_ratio(
+    model: CameraSensorModel, fire_fraction: np.ndarray, distance_m: np.ndarray
+) -> np.ndarray:
     """Eq. (15) log likelihood ratio from the Gaussian-weighted fire fraction ``f`` (N,)."""
     p_d, p_f = model.detection_probabilities(distance_m)
     f = np.asarray(fire_fraction, dtype=np.float64)
@@ -269,7 +273,9 @@ def _floor_eigen(cov: np.ndarray, floor: float) -> np.ndarray:
     return out
 
 
-def validate_binary_image(image: object, camera: PinholeCamera, name: str = "camera.image") -> np.ndarray:
+def validate_binary_image(
+    image: object, camera: PinholeCamera, name: str = "camera.image"
+) -> np.ndarray:
     """Check a segmented image: (height, width), bool or uint8 with values {0, 1} or {0, 255}."""
     img = np.asarray(image)
     if img.shape != (camera.height, camera.width):
@@ -344,12 +350,14 @@ class CameraReading:
                 )
             object.__setattr__(self, "visibility", vis)
 
-    def increment(self, geometry, rng: np.random.Generator | None = None) -> LogOddsIncrement:  # noqa: ANN001, ARG002
+    def increment(self, geometry, rng: np.random.Generator | None = None) -> LogOddsIncrement:
         """Log likelihood ratio over the cells the camera sees (deterministic: ``rng`` unused)."""
         return camera_increment(self, geometry)
 
 
-def camera_candidates(reading: CameraReading, geometry) -> tuple[tuple[slice, slice] | None, np.ndarray, np.ndarray]:  # noqa: ANN001
+def camera_candidates(
+    reading: CameraReading, geometry
+) -> tuple[tuple[slice, slice] | None, np.ndarray, np.ndarray]:
     """Window of the footprint, and the window cells (flat indices) the image may update.
 
     Returns ``(window, flat_index, xyz)``: the cells whose nominal projection is on the image,
@@ -364,7 +372,9 @@ def camera_candidates(reading: CameraReading, geometry) -> tuple[tuple[slice, sl
     us = np.linspace(-0.5, cam.width - 0.5, _WINDOW_RAYS)
     vs = np.linspace(-0.5, cam.height - 0.5, _WINDOW_RAYS)
     uu, vv = np.meshgrid(us, vs)
-    dirs = np.stack([(uu.ravel() - cam.cx) / cam.fx, (vv.ravel() - cam.cy) / cam.fy, np.ones(uu.size)], 1)
+    dirs = np.stack(
+        [(uu.ravel() - cam.cx) / cam.fx, (vv.ravel() - cam.cy) / cam.fy, np.ones(uu.size)], 1
+    )
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     s_pose = psd_sqrt(reading.pose_covariance) * np.sqrt(3.0)
     poses = [reading.pose] + [reading.pose.perturbed(s * d) for d in s_pose.T for s in (1.0, -1.0)]
@@ -391,7 +401,7 @@ def camera_candidates(reading: CameraReading, geometry) -> tuple[tuple[slice, sl
     return window, flat, xyz[flat]
 
 
-def camera_increment(reading: CameraReading, geometry) -> LogOddsIncrement:  # noqa: ANN001
+def camera_increment(reading: CameraReading, geometry) -> LogOddsIncrement:
     """Eqs. (14)-(15) over the camera's footprint: the UT path (fast)."""
     window, flat, xyz = camera_candidates(reading, geometry)
     if window is None or flat.size == 0:
@@ -413,4 +423,6 @@ def camera_increment(reading: CameraReading, geometry) -> LogOddsIncrement:  # n
     dist = np.linalg.norm(xyz[ok] - reading.pose.position_m, axis=1)
     values = np.zeros(h * w, dtype=LOGODDS_DTYPE)
     values[flat[ok]] = camera_log_ratio(reading.model, f, dist)
-    return LogOddsIncrement(reading.time_s, rows.start, cols.start, values.reshape(h, w), reading.source)
+    return LogOddsIncrement(
+        reading.time_s, rows.start, cols.start, values.reshape(h, w), reading.source
+    )

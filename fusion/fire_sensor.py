@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -88,30 +89,50 @@ class FireSensorModel:
 
 def confidence(model: FireSensorModel, xyz_sensor: np.ndarray) -> np.ndarray:
     """Confidence ``c`` in [0, 1] of cells given in the sensor frame: (N, 3) -> (N,)."""
-    x, y, z = xyz_sensor[:, 0], xyz_sensor[:, 1], xyz_sensor[:, 2]
+    return _confidence_xyz(model, xyz_sensor[:, 0], xyz_sensor[:, 1], xyz_sensor[:, 2])
+
+
+def _confidence_xyz(
+    model: FireSensorModel, x: np.ndarray, y: np.ndarray, z: np.ndarray
+) -> np.ndarray:
+    """:func:`confidence` on separate sensor-frame coordinate arrays of any (equal) shape."""
     k = model.taper_exponent
     ahead = z > 0.0
-    zs = np.where(ahead, z, 1.0)
-    theta = np.abs(np.arctan2(x, zs)) / math.radians(0.5 * model.h_aperture_deg)
-    alpha = np.abs(np.arctan2(y, zs)) / math.radians(0.5 * model.v_aperture_deg)
-    d2 = (x * x + y * y + z * z) / model.max_range_m**2
-    c = (
-        np.clip(1.0 - theta ** (2 * k), 0.0, 1.0)
-        * np.clip(1.0 - alpha ** (2 * k), 0.0, 1.0)
-        * np.clip(1.0 - d2**k, 0.0, 1.0)
-    )
+    inv_z = 1.0 / np.where(ahead, z, 1.0)
+    theta = np.arctan(np.abs(x) * inv_z) * (1.0 / math.radians(0.5 * model.h_aperture_deg))
+    alpha = np.arctan(np.abs(y) * inv_z) * (1.0 / math.radians(0.5 * model.v_aperture_deg))
+    d2 = (x * x + y * y + z * z) * (1.0 / model.max_range_m**2)
+    c = np.maximum(1.0 - (theta * theta) ** k, 0.0)
+    c *= np.maximum(1.0 - (alpha * alpha) ** k, 0.0)
+    c *= np.maximum(1.0 - d2**k, 0.0)
     return np.where(ahead, c, 0.0)
 
 
-def detection_probabilities(
-    model: FireSensorModel, c: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def detection_probabilities(model: FireSensorModel, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``P_D(x)`` and ``P_F(x)`` of eqs. (8)-(9) from the confidence ``c`` (same shape)."""
     pe = model.edge_probability
     lo, hi = model.epsilon, 1.0 - model.epsilon
     p_d = np.clip(pe + c * (model.p_d - pe), lo, hi)  # eq. (8): P_D - w_D
     p_f = np.clip(pe + c * (model.p_f - pe), lo, hi)  # eq. (9): P_F - w_F
     return p_d, p_f
+
+
+def _log_ratio_from_confidences(
+    model: FireSensorModel, confidences: Sequence[np.ndarray], detected: bool
+) -> np.ndarray:
+    """Eqs. (7), (10)-(13): log ratio from the confidence of each pose sample (same shapes)."""
+    like_h = np.zeros_like(confidences[0])
+    like_nh = np.zeros_like(confidences[0])
+    for c in confidences:
+        p_d, p_f = detection_probabilities(model, c)
+        if detected:
+            like_h += p_d  # eq. (10)
+            like_nh += p_f  # eq. (11)
+        else:
+            like_h += 1.0 - p_d  # eq. (12)
+            like_nh += 1.0 - p_f  # eq. (13)
+    # eq. (7) by samples: the 1/n of both averages cancels in the ratio.
+    return np.log(like_h) - np.log(like_nh)
 
 
 def fire_sensor_log_ratio(
@@ -128,18 +149,22 @@ def fire_sensor_log_ratio(
     Returns:
         (N,) float64 log ratios; exactly 0 for cells outside the field of view of every pose.
     """
-    like_h = np.zeros(len(xyz_m))
-    like_nh = np.zeros(len(xyz_m))
-    for pose in poses:
-        p_d, p_f = detection_probabilities(model, confidence(model, pose.world_to_sensor(xyz_m)))
-        if detected:
-            like_h += p_d  # eq. (10)
-            like_nh += p_f  # eq. (11)
-        else:
-            like_h += 1.0 - p_d  # eq. (12)
-            like_nh += 1.0 - p_f  # eq. (13)
-    # eq. (7) by samples: the 1/n of both averages cancels in the ratio.
-    return np.log(like_h) - np.log(like_nh)
+    confs = [confidence(model, pose.world_to_sensor(xyz_m)) for pose in poses]
+    return _log_ratio_from_confidences(model, confs, detected)
+
+
+@lru_cache(maxsize=64)
+def _fan_directions(h_aperture_deg: float, v_aperture_deg: float) -> np.ndarray:
+    """Unit sensor-frame directions of a fan of rays spanning the apertures: (M, 3)."""
+    th = math.radians(0.5 * h_aperture_deg)
+    tv = math.radians(0.5 * v_aperture_deg)
+    a, b = np.meshgrid(
+        np.tan(np.linspace(-th, th, _WINDOW_RAYS)), np.tan(np.linspace(-tv, tv, _WINDOW_RAYS))
+    )
+    dirs = np.stack([a.ravel(), b.ravel(), np.ones(a.size)], axis=1)
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    dirs.setflags(write=False)
+    return dirs
 
 
 def footprint_bounds(
@@ -151,13 +176,7 @@ def footprint_bounds(
     of the terrain is convex; its extent is taken over a fan of rays and is exact to well below
     a cell (callers pad by one cell). Returns None when the field of view misses the slab.
     """
-    th = math.radians(0.5 * model.h_aperture_deg)
-    tv = math.radians(0.5 * model.v_aperture_deg)
-    a, b = np.meshgrid(
-        np.tan(np.linspace(-th, th, _WINDOW_RAYS)), np.tan(np.linspace(-tv, tv, _WINDOW_RAYS))
-    )
-    dirs = np.stack([a.ravel(), b.ravel(), np.ones(a.size)], axis=1)
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    dirs = _fan_directions(model.h_aperture_deg, model.v_aperture_deg)
     return rays_slab_bounds(poses, dirs, model.max_range_m, z_range_m)
 
 
@@ -191,7 +210,9 @@ class FireSensorReading:
             raise FusionInputError(f"fire_sensor.detected: expected a bool, got {self.detected!r}")
         if self.pose_covariance is not None:
             object.__setattr__(
-                self, "pose_covariance", pose_covariance(self.pose_covariance, "fire_sensor.pose_covariance")
+                self,
+                "pose_covariance",
+                pose_covariance(self.pose_covariance, "fire_sensor.pose_covariance"),
             )
         if int(self.pose_samples) < 0:
             raise FusionInputError(f"fire_sensor.pose_samples: {self.pose_samples} < 0")
@@ -207,15 +228,17 @@ class FireSensorReading:
         assert self.pose_covariance is not None
         return sample_poses(self.pose, self.pose_covariance, self.pose_samples, rng)
 
-    def increment(self, geometry, rng: np.random.Generator | None = None) -> LogOddsIncrement:  # noqa: ANN001
+    def increment(self, geometry, rng: np.random.Generator | None = None) -> LogOddsIncrement:
         """Log likelihood ratio over the cells in the field of view (a window of the grid)."""
         poses = self.poses(rng)
-        return fire_sensor_increment(self.model, geometry, poses, bool(self.detected), self.time_s, self.source)
+        return fire_sensor_increment(
+            self.model, geometry, poses, bool(self.detected), self.time_s, self.source
+        )
 
 
 def fire_sensor_increment(
     model: FireSensorModel,
-    geometry,  # noqa: ANN001  (fusion.grid.GridGeometry; untyped to avoid an import cycle)
+    geometry,
     poses: Sequence[Pose],
     detected: bool,
     time_s: float,
@@ -231,7 +254,16 @@ def fire_sensor_increment(
     if window is None:
         return LogOddsIncrement.empty(time_s, source)
     rows, cols = window
-    xyz = geometry.cell_xyz(rows, cols)
-    h, w = xyz.shape[:2]
-    ratio = fire_sensor_log_ratio(model, xyz.reshape(-1, 3), poses, detected)
-    return LogOddsIncrement(time_s, rows.start, cols.start, ratio.reshape(h, w).astype(LOGODDS_DTYPE), source)
+    res, (x0, y0) = geometry.resolution_m, geometry.origin_m
+    xs = x0 + (np.arange(cols.start, cols.stop) + 0.5) * res  # (w,)
+    ys = y0 + (np.arange(rows.start, rows.stop) + 0.5) * res  # (h,)
+    zs = geometry.elevation_m[rows, cols]  # (h, w)
+    confs = []
+    for pose in poses:
+        r, t = pose.rotation, pose.position_m
+        dx, dy, dz = (xs - t[0])[None, :], (ys - t[1])[:, None], zs - t[2]
+        # sensor frame: component a is (column a of R) . (x - t), evaluated separably
+        sx, sy, sz = (r[0, a] * dx + r[1, a] * dy + r[2, a] * dz for a in range(3))
+        confs.append(_confidence_xyz(model, sx, sy, sz))
+    ratio = _log_ratio_from_confidences(model, confs, detected)
+    return LogOddsIncrement(time_s, rows.start, cols.start, ratio.astype(LOGODDS_DTYPE), source)

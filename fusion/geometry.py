@@ -58,7 +58,9 @@ def rotation_from_euler_zyx(yaw_rad: float, pitch_rad: float, roll_rad: float) -
     return rz @ ry @ rx
 
 
-def look_at(position_m: np.ndarray, target_m: np.ndarray, up: np.ndarray | None = None) -> np.ndarray:
+def look_at(
+    position_m: np.ndarray, target_m: np.ndarray, up: np.ndarray | None = None
+) -> np.ndarray:
     """Sensor-to-world rotation of a sensor at ``position_m`` whose boresight hits ``target_m``.
 
     The image ``+x`` axis is horizontal (perpendicular to ``up``, default world ``+z``) and the
@@ -129,7 +131,10 @@ def sample_poses(pose: Pose, cov: np.ndarray, n: int, rng: np.random.Generator) 
 
 
 def rays_slab_bounds(
-    poses: Sequence[Pose], dirs_sensor: np.ndarray, max_range_m: float, z_range_m: tuple[float, float]
+    poses: Sequence[Pose],
+    dirs_sensor: np.ndarray,
+    max_range_m: float,
+    z_range_m: tuple[float, float],
 ) -> tuple[float, float, float, float] | None:
     """XY bounds of ray segments ``[0, max_range]`` from each pose clipped to a z slab."""
     z_lo, z_hi = z_range_m
@@ -141,8 +146,12 @@ def rays_slab_bounds(
         with np.errstate(divide="ignore", invalid="ignore"):
             s_a = (z_lo - z0) / dz
             s_b = (z_hi - z0) / dz
-        s_in = np.where(dz != 0.0, np.minimum(s_a, s_b), np.where(z_lo <= z0 <= z_hi, -np.inf, np.inf))
-        s_out = np.where(dz != 0.0, np.maximum(s_a, s_b), np.where(z_lo <= z0 <= z_hi, np.inf, -np.inf))
+        s_in = np.where(
+            dz != 0.0, np.minimum(s_a, s_b), np.where(z_lo <= z0 <= z_hi, -np.inf, np.inf)
+        )
+        s_out = np.where(
+            dz != 0.0, np.maximum(s_a, s_b), np.where(z_lo <= z0 <= z_hi, np.inf, -np.inf)
+        )
         s0 = np.maximum(s_in, 0.0)
         s1 = np.minimum(s_out, max_range_m)
         ok = s0 <= s1

@@ -20,8 +20,8 @@ from typing import Protocol
 import numpy as np
 
 from fusion import transition as _transition
-from fusion.alarms import AlarmRegion, extract_alarms
 from fusion._validation import finite_array, positive, probability
+from fusion.alarms import AlarmRegion, extract_alarms
 from fusion.errors import FusionInputError, GridFileError
 from fusion.logodds import (
     LOGODDS_DTYPE,

@@ -20,10 +20,14 @@ from fusion.camera import CameraReading, camera_candidates, camera_log_ratio
 from fusion.fire_sensor import FireSensorModel
 from fusion.geometry import Pose
 from fusion.image_expectation import reflect_into
+from fusion.unscented import psd_sqrt
 
 
 def fire_sensor_log_ratio_bruteforce(
-    model: FireSensorModel, geometry, poses: Sequence[Pose], detected: bool  # noqa: ANN001
+    model: FireSensorModel,
+    geometry,
+    poses: Sequence[Pose],
+    detected: bool,
 ) -> np.ndarray:
     """Eqs. (7)-(13) for every cell of the grid, one cell at a time: (ny, nx) float64."""
     ny, nx = geometry.shape
@@ -61,14 +65,23 @@ def fire_sensor_log_ratio_bruteforce(
 
 def camera_fire_fraction_monte_carlo(
     reading: CameraReading,
-    geometry,  # noqa: ANN001
+    geometry,
     xyz_m: np.ndarray,
     flat_index: np.ndarray,
     window: tuple[slice, slice],
     n_samples: int,
     rng: np.random.Generator,
+    antithetic: bool = True,
 ) -> np.ndarray:
-    """Monte-Carlo estimate of the fire fraction ``f`` of cells (N,) (eq. 7 by sampling)."""
+    """Monte-Carlo estimate of the fire fraction ``f`` of cells (N,) (eq. 7 by sampling).
+
+    Each sample draws a pose ``q ~ N(q_est, Sigma)`` shared by all cells and, per cell, a point
+    uniform over the cell on its terrain plane plus the DEM error; the pixel it projects to is
+    looked up (nearest pixel, mirrored at the borders). With ``antithetic`` the samples come
+    in mirrored pairs (pose error and cell offset negated), the classic variance reduction
+    that removes most of the noise where the image edge crosses the Gaussian's centre; the
+    estimator stays unbiased, and ``n_samples`` counts both members of each pair.
+    """
     cam = reading.camera
     rows, cols = window
     gx, gy = geometry.elevation_gradient
@@ -78,25 +91,34 @@ def camera_fire_fraction_monte_carlo(
     n = xyz_m.shape[0]
     hits = np.zeros(n)
     count = np.zeros(n)
-    deltas = rng.multivariate_normal(np.zeros(6), reading.pose_covariance, size=n_samples, method="eigh")
+    sqrt_cov = psd_sqrt(reading.pose_covariance)
     img = reading.image
-    for delta in deltas:
+    for k in range(n_samples):
+        if not antithetic or k % 2 == 0:
+            delta = rng.standard_normal(6) @ sqrt_cov.T
+            off = rng.uniform(-0.5 * res, 0.5 * res, size=(n, 2))
+            z_err = rng.standard_normal(n)
+        else:  # the mirrored partner of the previous draw
+            delta, off, z_err = -delta, -off, -z_err
         pose = reading.pose.perturbed(delta)
-        off = rng.uniform(-0.5 * res, 0.5 * res, size=(n, 2))
-        dz = gx * off[:, 0] + gy * off[:, 1] + geometry.elevation_sigma_m * rng.standard_normal(n)
+        dz = gx * off[:, 0] + gy * off[:, 1] + geometry.elevation_sigma_m * z_err
         pts = xyz_m + np.column_stack([off, dz])
         pc = pose.world_to_sensor(pts)
         front = pc[:, 2] > 0.0
         uv = cam.project(np.where(front[:, None], pc, 1.0))
-        u = np.rint(reflect_into(uv[:, 0], cam.width)).astype(np.intp).clip(0, cam.width - 1)
-        v = np.rint(reflect_into(uv[:, 1], cam.height)).astype(np.intp).clip(0, cam.height - 1)
-        hits += np.where(front, img[v, u], 0.0)
+        u_px = np.rint(reflect_into(uv[:, 0], cam.width)).astype(np.intp).clip(0, cam.width - 1)
+        v_px = np.rint(reflect_into(uv[:, 1], cam.height)).astype(np.intp).clip(0, cam.height - 1)
+        hits += np.where(front, img[v_px, u_px], 0.0)
         count += front
     return hits / np.maximum(count, 1.0)
 
 
 def camera_log_ratio_monte_carlo(
-    reading: CameraReading, geometry, n_samples: int, rng: np.random.Generator  # noqa: ANN001
+    reading: CameraReading,
+    geometry,
+    n_samples: int,
+    rng: np.random.Generator,
+    antithetic: bool = True,
 ) -> tuple[tuple[slice, slice] | None, np.ndarray]:
     """Camera log likelihood ratio by Monte-Carlo integration of eq. (7).
 
@@ -111,7 +133,9 @@ def camera_log_ratio_monte_carlo(
     h, w = rows.stop - rows.start, cols.stop - cols.start
     values = np.zeros(h * w)
     if flat.size:
-        f = camera_fire_fraction_monte_carlo(reading, geometry, xyz, flat, window, n_samples, rng)
+        f = camera_fire_fraction_monte_carlo(
+            reading, geometry, xyz, flat, window, n_samples, rng, antithetic
+        )
         dist = np.linalg.norm(xyz - reading.pose.position_m, axis=1)
         values[flat] = camera_log_ratio(reading.model, f, dist)
     return window, values.reshape(h, w)

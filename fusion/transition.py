@@ -76,7 +76,9 @@ class SpreadModel:
         positive("spread.rate_of_spread_mps", self.rate_of_spread_mps)
         positive("spread.wind_speed_mps", self.wind_speed_mps, allow_zero=True)
         positive("spread.wind_coefficient_s_per_m", self.wind_coefficient_s_per_m, allow_zero=True)
-        positive("spread.slope_coefficient_per_deg", self.slope_coefficient_per_deg, allow_zero=True)
+        positive(
+            "spread.slope_coefficient_per_deg", self.slope_coefficient_per_deg, allow_zero=True
+        )
         if not math.isfinite(self.wind_from_deg):
             raise FusionInputError(f"spread.wind_from_deg: not finite ({self.wind_from_deg})")
 
@@ -153,7 +155,9 @@ def _logit32_inplace(p: np.ndarray, tmp: np.ndarray) -> np.ndarray:
     return p
 
 
-def predict(logodds: np.ndarray, rates: np.ndarray, dt_s: float, bounds: tuple[float, float]) -> None:
+def predict(
+    logodds: np.ndarray, rates: np.ndarray, dt_s: float, bounds: tuple[float, float]
+) -> None:
     """Eq. (5) in place on a float32 log-odds grid (see module docstring).
 
     Args:
@@ -165,9 +169,21 @@ def predict(logodds: np.ndarray, rates: np.ndarray, dt_s: float, bounds: tuple[f
     dt = positive("dt_s", dt_s, allow_zero=True)
     if dt == 0.0 or logodds.size == 0:
         return
+    n_steps, a = crossing_probabilities(rates, dt)
+    predict_steps(logodds, a, n_steps, bounds)
+
+
+def crossing_probabilities(rates: np.ndarray, dt_s: float) -> tuple[int, np.ndarray]:
+    """Sub-step count and per-sub-step crossing probabilities ``a_ij`` (float32) for ``dt_s``."""
     total = float(np.max(np.sum(rates, axis=0)))
-    n_steps = max(1, math.ceil(dt * total / _MAX_STEP_FRACTION))
-    a = (-np.expm1(-rates * (dt / n_steps))).astype(np.float32)  # crossing probability a_ij
+    n_steps = max(1, math.ceil(dt_s * total / _MAX_STEP_FRACTION))
+    return n_steps, (-np.expm1(-rates * (dt_s / n_steps))).astype(np.float32)
+
+
+def predict_steps(
+    logodds: np.ndarray, a: np.ndarray, n_steps: int, bounds: tuple[float, float]
+) -> None:
+    """``n_steps`` sub-steps of eq. (5) with crossing probabilities ``a`` (8, 1|ny, 1|nx)."""
     uniform = a.shape[1:] == (1, 1)
     p = np.empty_like(logodds)
     q = np.empty_like(logodds)
@@ -208,6 +224,17 @@ class Predictor:
             geometry.elevation_m if model.slope_aware else None,  # type: ignore[attr-defined]
         )
 
+        self._cache: tuple[float, int, np.ndarray] | None = None
+
     def predict(self, logodds: np.ndarray, dt_s: float, bounds: tuple[float, float]) -> None:
-        """Eq. (5) in place over ``dt_s`` seconds."""
-        predict(logodds, self.rates, dt_s, bounds)
+        """Eq. (5) in place over ``dt_s`` seconds.
+
+        The crossing probabilities of the last ``dt_s`` are kept: readings at a fixed rate then
+        skip recomputing them (which matters for the slope-aware, per-cell model).
+        """
+        dt = positive("dt_s", dt_s, allow_zero=True)
+        if dt == 0.0 or logodds.size == 0:
+            return
+        if self._cache is None or self._cache[0] != dt:
+            self._cache = (dt, *crossing_probabilities(self.rates, dt))
+        predict_steps(logodds, self._cache[2], self._cache[1], bounds)

@@ -43,7 +43,9 @@ def fire_cells(geometry: GridGeometry, fires: Sequence[FireDisk]) -> np.ndarray:
     xy = geometry.cell_xy()
     out = np.zeros(geometry.shape, dtype=bool)
     for f in fires:
-        out |= np.hypot(xy[..., 0] - f.x_m, xy[..., 1] - f.y_m) <= max(f.radius_m, 0.5 * geometry.resolution_m)
+        out |= np.hypot(xy[..., 0] - f.x_m, xy[..., 1] - f.y_m) <= max(
+            f.radius_m, 0.5 * geometry.resolution_m
+        )
     return out
 
 
@@ -54,7 +56,10 @@ def simulate_fire_sensor(
     truth: np.ndarray,
     rng: np.random.Generator,
 ) -> bool:
-    """One thresholded fire-sensor reading: detects with ``max(P_F, max_i P_D(x_i))`` over fire cells."""
+    """One thresholded fire-sensor reading, positive with ``max(P_F, max_i P_D(x_i))``.
+
+    The maximum runs over the fire cells ``i``, with ``P_D(x)`` at the *true* pose.
+    """
     idx = np.flatnonzero(truth)
     p = model.p_f
     if idx.size:
@@ -95,7 +100,9 @@ def ground_points(camera: PinholeCamera, pose: Pose, geometry: GridGeometry) -> 
     return pts
 
 
-def _correlated_mask(shape: tuple[int, int], fraction: float, rng: np.random.Generator) -> np.ndarray:
+def _correlated_mask(
+    shape: tuple[int, int], fraction: float, rng: np.random.Generator
+) -> np.ndarray:
     """A blobby random mask covering about ``fraction`` of the pixels."""
     if fraction <= 0.0:
         return np.zeros(shape, dtype=bool)

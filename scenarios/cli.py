@@ -1,0 +1,77 @@
+"""The ``firebench`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from scenarios.fusion_demo import DemoConfig, run_demo
+
+    report = run_demo(DemoConfig(seed=args.seed), Path(args.out))
+    best = min(report["alarms_after_cameras"], key=lambda a: a["error_to_truth_m"], default=None)
+    print(f"wrote {args.out}/report.json, grid_1_after_sweep.png, grid_2_after_cameras.png")
+    if best is not None:
+        print(
+            f"closest alarm #{best['id']} ({best['status']}): "
+            f"{best['error_to_truth_m']} m from the fire"
+        )
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    if args.target != "fusion":
+        print(
+            f"firebench bench: unknown target {args.target!r} (available: fusion)", file=sys.stderr
+        )
+        return 2
+    from scenarios.bench_fusion import run_bench, write_json
+
+    result = run_bench(repeats=args.repeats, large=args.large)
+    text = json.dumps(result, indent=2)
+    print(text)
+    if args.json:
+        write_json(result, Path(args.json))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (also used to render ``--help``)."""
+    parser = argparse.ArgumentParser(
+        prog="firebench",
+        description="Synthetic-sensor test bench for cooperative UAV fire detection (grid fusion).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    demo = sub.add_parser(
+        "demo",
+        help="the paper's mission on synthetic readings: fire-sensor sweep, alarms, IR images",
+    )
+    demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
+    demo.add_argument("--seed", type=int, default=7, help="master random seed (default: 7)")
+    demo.set_defaults(func=_demo)
+    bench = sub.add_parser("bench", help="benchmarks printing JSON figures")
+    bench.add_argument("target", help="what to benchmark: fusion")
+    bench.add_argument("--json", metavar="PATH", help="also write the JSON to PATH")
+    bench.add_argument("--repeats", type=int, default=30, help="timed repetitions (default: 30)")
+    bench.add_argument(
+        "--large", type=int, default=2000, help="side of the large grid in cells (default: 2000)"
+    )
+    bench.set_defaults(func=_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``firebench`` console script."""
+    args = build_parser().parse_args(argv)
+    if getattr(args, "repeats", 1) < 1:
+        print("firebench bench: --repeats must be >= 1", file=sys.stderr)
+        return 2
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

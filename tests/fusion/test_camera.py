@@ -1,0 +1,262 @@
+"""Camera likelihood (eqs. 14-15): projection, the UT, and the Monte-Carlo reference."""
+
+import cv2
+import numpy as np
+import pytest
+
+from fusion import (
+    IR_CAMERA,
+    VISUAL_CAMERA,
+    CameraReading,
+    CameraSensorModel,
+    FireGrid,
+    FusionInputError,
+    GridGeometry,
+    PinholeCamera,
+    Pose,
+    look_at,
+    project_points,
+    sigmoid,
+    unscented_pixel_gaussians,
+)
+from fusion.camera import camera_candidates, camera_increment, cell_extent_sqrt
+from fusion.image_expectation import GaussianImageExpectation
+from fusion.reference import camera_fire_fraction_monte_carlo, camera_log_ratio_monte_carlo
+
+CAM = PinholeCamera(fx=180.0, fy=175.0, cx=81.3, cy=58.7, width=160, height=120)
+COV = np.diag(
+    [0.4**2, 0.4**2, 0.3**2, np.radians(0.4) ** 2, np.radians(0.4) ** 2, np.radians(0.8) ** 2]
+)
+
+
+def terrain() -> GridGeometry:
+    yy, xx = np.mgrid[0:120, 0:120]
+    z = 4.0 * np.sin(xx / 25.0) + 0.05 * yy
+    return GridGeometry((0.0, 0.0), 1.0, z, elevation_sigma_m=0.3)
+
+
+def oblique_pose() -> Pose:
+    pos = np.array([60.0, 20.0, 40.0])
+    return Pose(look_at(pos, np.array([62.0, 65.0, 2.0])), pos)
+
+
+def fire_image(geo, pose, centre=(62.0, 65.0), radius=4.0) -> np.ndarray:
+    """Ground-truth footprint of a fire disk by projecting a dense set of its points."""
+    t = np.linspace(0, 2 * np.pi, 400)
+    r = np.linspace(0, radius, 60)
+    px = centre[0] + np.outer(r, np.cos(t)).ravel()
+    py = centre[1] + np.outer(r, np.sin(t)).ravel()
+    from fusion.grid import sample_elevation
+
+    pz = sample_elevation(
+        geo.elevation_m, geo.origin_m, geo.resolution_m, np.column_stack([px, py])
+    )
+    uv, _ = project_points(CAM, pose, np.column_stack([px, py, pz]))
+    img = np.zeros((CAM.height, CAM.width), np.uint8)
+    uv = np.rint(uv).astype(int)
+    ok = (uv[:, 0] >= 0) & (uv[:, 0] < CAM.width) & (uv[:, 1] >= 0) & (uv[:, 1] < CAM.height)
+    img[uv[ok, 1], uv[ok, 0]] = 255
+    return cv2.morphologyEx(img, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+
+
+def full(geo, inc):
+    out = np.zeros(geo.shape)
+    if inc.values.size:
+        out[inc.window] = inc.values
+    return out
+
+
+def test_projection_matches_cv2_project_points():
+    rng = np.random.default_rng(0)
+    pose = oblique_pose()
+    pts = pose.position_m + rng.uniform(-30, 30, size=(50, 3)) + pose.rotation[:, 2] * 60.0
+    uv, depth = project_points(CAM, pose, pts)
+    rvec, _ = cv2.Rodrigues(pose.rotation.T)
+    tvec = -pose.rotation.T @ pose.position_m
+    ref, _ = cv2.projectPoints(pts, rvec, tvec, CAM.matrix, None)
+    np.testing.assert_allclose(uv, ref.reshape(-1, 2), atol=1e-8)
+    assert np.all(depth > 0)
+
+
+def test_unscented_pixel_gaussian_matches_sampled_moments():
+    """UT mean and covariance vs 200 000 samples (tolerances: 0.05 px, 3 % of each variance)."""
+    geo = terrain()
+    pose = oblique_pose()
+    rows, cols = slice(50, 80, 7), slice(40, 90, 9)
+    xyz = geo.cell_xyz(rows, cols).reshape(-1, 3)
+    gx, gy = geo.elevation_gradient
+    sq = cell_extent_sqrt(1.0, gx[rows, cols].ravel(), gy[rows, cols].ravel(), 0.3)
+    mean, cov, _ = unscented_pixel_gaussians(CAM, pose, COV, xyz, sq)
+    rng = np.random.default_rng(1)
+    n = 200_000
+    deltas = rng.multivariate_normal(np.zeros(6), COV, size=n)
+    from fusion import so3_exp
+
+    rots = so3_exp(deltas[:, 3:]) @ pose.rotation
+    pos = pose.position_m + deltas[:, :3]
+    for i in range(0, xyz.shape[0], 5):
+        off = rng.uniform(-0.5, 0.5, size=(n, 2))
+        pt = xyz[i] + np.column_stack(
+            [
+                off,
+                gx[rows, cols].ravel()[i] * off[:, 0]
+                + gy[rows, cols].ravel()[i] * off[:, 1]
+                + 0.3 * rng.standard_normal(n),
+            ]
+        )
+        pc = np.einsum("nji,nj->ni", rots, pt - pos)
+        uv = CAM.project(pc)
+        np.testing.assert_allclose(mean[i], uv.mean(0), atol=0.05)
+        sample_cov = np.cov(uv.T)
+        scale = np.sqrt(np.outer(np.diag(sample_cov), np.diag(sample_cov)))
+        np.testing.assert_allclose(cov[i], sample_cov, atol=0.03 * scale.max())
+
+
+def test_ut_likelihood_agrees_with_monte_carlo_reference():
+    """UT path vs Monte-Carlo eq. (7) with 4000 (antithetic) samples.
+
+    The reference's standard error in the fire fraction is at most sqrt(0.25 / 4000) = 0.0079
+    per cell. Tolerances: every cell within 0.035 (4.4 standard errors; over the ~100 cells on
+    the fire's edge a false failure has probability ~1e-3), the RMS over cells with any fire
+    within 0.01, and posterior probabilities from a prior of 0.05 within 0.03.
+    """
+    geo = terrain()
+    pose = oblique_pose()
+    img = fire_image(geo, pose)
+    rd = CameraReading(0.0, img, CAM, pose, COV, VISUAL_CAMERA)
+    window, flat, xyz = camera_candidates(rd, geo)
+    rows, cols = window
+    gx, gy = geo.elevation_gradient
+    sq = cell_extent_sqrt(1.0, gx[rows, cols].ravel()[flat], gy[rows, cols].ravel()[flat], 0.3)
+    mean, cov, _ = unscented_pixel_gaussians(CAM, pose, COV, xyz, sq)
+    f_ut = GaussianImageExpectation(rd.image).expect(mean, cov)
+    f_mc = camera_fire_fraction_monte_carlo(
+        rd, geo, xyz, flat, window, 4000, np.random.default_rng(2)
+    )
+    edge = (f_ut > 0.01) | (f_mc > 0.01)
+    assert edge.sum() > 50 and (f_ut > 0.9).sum() > 10  # the fire was seen, with edges
+    df = f_ut - f_mc
+    assert np.abs(df).max() <= 0.035
+    assert np.sqrt(np.mean(df[edge] ** 2)) <= 0.01
+    inc = camera_increment(rd, geo)
+    window_mc, mc = camera_log_ratio_monte_carlo(rd, geo, 4000, np.random.default_rng(2))
+    assert window_mc == inc.window
+    l0 = np.log(0.05 / 0.95)
+    dp = np.abs(sigmoid(l0 + inc.values.astype(np.float64)) - sigmoid(l0 + mc))
+    assert dp.max() <= 0.03
+
+
+def test_detection_raises_fire_and_lowers_background_leaving_unseen_cells():
+    geo = terrain()
+    pose = oblique_pose()
+    grid = FireGrid(geo)
+    before = grid.logodds.copy()
+    rd = CameraReading(0.0, fire_image(geo, pose), CAM, pose, COV, IR_CAMERA)
+    grid.apply(rd)
+    diff = grid.logodds - before
+    assert diff[65, 62] > 2.0  # the fire cell
+    assert diff[90, 40] < -1.0  # seen background
+    _, flat, _ = camera_candidates(rd, geo)
+    assert np.count_nonzero(diff) <= flat.size
+    assert np.all(diff[:15, :] == 0.0)  # behind/below the camera's view: bit-identical
+
+
+def test_perfect_detector_is_finite():
+    """P_D = 100 % (IR, Table 1): a miss is a large but finite step (epsilon clip)."""
+    geo = terrain()
+    pose = oblique_pose()
+    empty = np.zeros((CAM.height, CAM.width), bool)
+    inc = camera_increment(CameraReading(0.0, empty, CAM, pose, COV, IR_CAMERA), geo)
+    assert np.all(np.isfinite(inc.values))
+    assert inc.values.min() >= np.log(1e-3 / 0.9) - 1e-4
+    assert inc.values.min() < -5.0
+
+
+def test_equal_pd_pf_changes_nothing():
+    geo = terrain()
+    pose = oblique_pose()
+    model = CameraSensorModel(p_d=0.4, p_f=0.4)
+    inc = camera_increment(CameraReading(0.0, fire_image(geo, pose), CAM, pose, COV, model), geo)
+    assert np.all(inc.values == 0.0)
+
+
+def test_camera_looking_at_the_sky_changes_nothing():
+    geo = terrain()
+    pos = np.array([60.0, 20.0, 40.0])
+    pose = Pose(look_at(pos, pos + np.array([0.0, 10.0, 5.0])), pos)
+    img = np.ones((CAM.height, CAM.width), bool)
+    inc = camera_increment(CameraReading(0.0, img, CAM, pose, COV, VISUAL_CAMERA), geo)
+    assert not np.any(inc.values)
+
+
+def test_visibility_mask_and_depth_image_occlude_cells():
+    geo = terrain()
+    pose = oblique_pose()
+    img = fire_image(geo, pose)
+    base = full(geo, camera_increment(CameraReading(0.0, img, CAM, pose, COV, VISUAL_CAMERA), geo))
+    vis = np.ones(geo.shape, bool)
+    vis[60:70, 55:70] = False
+    masked = full(
+        geo,
+        camera_increment(
+            CameraReading(0.0, img, CAM, pose, COV, VISUAL_CAMERA, visibility=vis), geo
+        ),
+    )
+    assert np.all(masked[~vis] == 0.0) and np.any(base[~vis] != 0.0)
+    np.testing.assert_array_equal(masked[vis], base[vis])
+    depth = np.full((CAM.height, CAM.width), np.inf)
+    depth[:, :80] = 20.0  # a wall 20 m ahead covers the left half of the image
+    occl = full(
+        geo,
+        camera_increment(
+            CameraReading(0.0, img, CAM, pose, COV, VISUAL_CAMERA, depth_m=depth), geo
+        ),
+    )
+    xyz = geo.cell_xyz().reshape(-1, 3)
+    uv, _ = project_points(CAM, pose, xyz)
+    left = (uv[:, 0] < 79).reshape(geo.shape) & (base != 0)
+    right = (uv[:, 0] > 81).reshape(geo.shape) & (base != 0)
+    assert np.all(occl[left] == 0.0) and left.sum() > 100
+    np.testing.assert_array_equal(occl[right], base[right])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"image": np.zeros((120, 161), bool)}, "shape"),
+        ({"image": np.zeros((120, 160), np.float32)}, "dtype"),
+        ({"image": np.full((120, 160), 7, np.uint8)}, "not binary"),
+        ({"pose_covariance": np.eye(5)}, "pose_covariance"),
+        ({"pose_covariance": np.diag([1, 1, 1, 1, 1, -1.0])}, "positive semi-definite"),
+        ({"depth_m": np.zeros((120, 160))}, "depth_m"),
+        ({"visibility": np.ones((5, 5), np.uint8)}, "visibility"),
+    ],
+)
+def test_bad_camera_input_names_the_field(kwargs, match):
+    args = {
+        "image": np.zeros((120, 160), bool),
+        "pose_covariance": COV,
+    } | kwargs
+    with pytest.raises(FusionInputError, match=match):
+        CameraReading(
+            0.0, args.pop("image"), CAM, oblique_pose(), args.pop("pose_covariance"), **args
+        )
+
+
+def test_bad_visibility_shape_leaves_grid_unchanged():
+    geo = terrain()
+    grid = FireGrid(geo)
+    before = grid.logodds.copy()
+    rd = CameraReading(
+        0.0, np.zeros((120, 160), bool), CAM, oblique_pose(), COV, visibility=np.ones((3, 3), bool)
+    )
+    with pytest.raises(FusionInputError, match="visibility"):
+        grid.apply(rd)
+    assert np.array_equal(grid.logodds, before)
+
+
+def test_bad_intrinsics():
+    with pytest.raises(FusionInputError, match="fx"):
+        PinholeCamera(-1.0, 1.0, 0.0, 0.0, 10, 10)
+    with pytest.raises(FusionInputError, match="width"):
+        PinholeCamera(1.0, 1.0, 0.0, 0.0, 0, 10)

@@ -1,0 +1,32 @@
+"""The firebench command line."""
+
+import json
+
+import pytest
+
+from scenarios.cli import main
+
+
+def test_help_lists_commands(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "demo" in out and "bench" in out
+
+
+def test_unknown_bench_target_is_an_error(capsys):
+    assert main(["bench", "nothing"]) == 2
+    assert "unknown target" in capsys.readouterr().err
+
+
+def test_bench_fusion_writes_the_documented_keys(tmp_path, capsys):
+    path = tmp_path / "b.json"
+    assert main(["bench", "fusion", "--repeats", "1", "--large", "600", "--json", str(path)]) == 0
+    data = json.loads(path.read_text())
+    assert set(data) == {"grid_400", "grid_600", "ut_vs_mc"}
+    for grid in ("grid_400", "grid_600"):
+        assert {"predict_ms", "fire_update_ms", "camera_update_ms", "alarms_ms"} <= set(data[grid])
+        assert data[grid]["camera_footprint_cells"] >= 20000
+    assert {"speedup", "max_abs_dp"} <= set(data["ut_vs_mc"])
+    assert json.loads(capsys.readouterr().out) == data
