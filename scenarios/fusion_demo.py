@@ -83,14 +83,26 @@ def _noisy(pose: Pose, cov: np.ndarray, rng: np.random.Generator) -> Pose:
 
 
 def _snapshot(grid: FireGrid, truth: FireDisk, path: Path) -> None:
-    p = grid.probability()[::-1]  # north up
+    """PNG of the grid (north up): the whole field, and beside it a 4x zoom on the true fire."""
+    p = grid.probability()[::-1]
     img = cv2.applyColorMap((255 * p).astype(np.uint8), cv2.COLORMAP_INFERNO)
-    ny = grid.geometry.shape[0]
+    ny, nx = grid.geometry.shape
     col = int((truth.x_m - grid.geometry.origin_m[0]) / grid.geometry.resolution_m)
     row = ny - 1 - int((truth.y_m - grid.geometry.origin_m[1]) / grid.geometry.resolution_m)
-    cv2.rectangle(img, (col - 4, row - 4), (col + 4, row + 4), (255, 255, 0), 1)
+    half = min(ny, nx) // 8
+    r0, c0 = int(np.clip(row - half, 0, ny - 2 * half)), int(np.clip(col - half, 0, nx - 2 * half))
+    zoom = cv2.resize(
+        img[r0 : r0 + 2 * half, c0 : c0 + 2 * half], (ny, ny), interpolation=cv2.INTER_NEAREST
+    )
+    k = ny / (2 * half)
+    zc, zr = int((col - c0 + 0.5) * k), int((row - r0 + 0.5) * k)
+    cv2.circle(
+        zoom, (zc, zr), int(truth.radius_m / grid.geometry.resolution_m * k), (255, 255, 0), 1
+    )
+    cv2.rectangle(img, (c0, r0), (c0 + 2 * half, r0 + 2 * half), (255, 255, 0), 1)
+    out = np.concatenate([img, np.full((ny, 4, 3), 255, np.uint8), zoom], axis=1)
     tmp = path.with_name(path.stem + ".tmp.png")
-    if not cv2.imwrite(str(tmp), img):
+    if not cv2.imwrite(str(tmp), out):
         raise OSError(f"{tmp}: could not write PNG")
     tmp.replace(path)
 

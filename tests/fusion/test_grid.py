@@ -6,6 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fusion import (
+    CameraReading,
+    CameraSensorModel,
     FireGrid,
     FireSensorModel,
     FireSensorReading,
@@ -14,6 +16,7 @@ from fusion import (
     GridFileError,
     GridGeometry,
     LogOddsIncrement,
+    PinholeCamera,
     Pose,
     SpreadModel,
     look_at,
@@ -36,8 +39,19 @@ def reading(t, detected, x=5.0, y=25.0, alt=15.0, **model) -> FireSensorReading:
     return FireSensorReading(t, detected, down_pose(x, y, alt), FireSensorModel(**model))
 
 
+_CAM = PinholeCamera.from_fov(40, 30, 60.0)
+_CAM_COV = np.diag([0.3] * 3 + [1e-4] * 3)
+
+
+def camera_reading(t, x, y, p_d, p_f, seed):
+    pos = np.array([x, y, 20.0])
+    pose = Pose(look_at(pos, np.array([15.0, 25.0, 1.0])), pos)
+    img = np.random.default_rng(seed).random((30, 40)) < 0.3
+    return CameraReading(t, img, _CAM, pose, _CAM_COV, CameraSensorModel(p_d=p_d, p_f=p_f))
+
+
 _update = st.tuples(
-    st.sampled_from(["fire", "inc", "predict"]),
+    st.sampled_from(["fire", "inc", "predict", "camera"]),
     st.floats(-12, 42),
     st.floats(8, 45),
     st.booleans(),
@@ -55,6 +69,8 @@ def test_probabilities_stay_in_open_interval(updates, p_d, p_f):
         t += dt
         if kind == "fire":
             grid.apply(reading(t, det, x=x, y=y, p_d=p_d, p_f=p_f, max_range_m=60.0))
+        elif kind == "camera":
+            grid.apply(camera_reading(t, x, y - 20.0, p_d, p_f, int(abs(big)) % 1000))
         elif kind == "inc":
             vals = np.full((5, 7), big, dtype=np.float32)
             grid.apply_increment(LogOddsIncrement(t, 3, 4, vals))
@@ -212,3 +228,29 @@ def test_bad_reading_leaves_grid_unchanged():
     with pytest.raises(FusionInputError, match="time_s"):
         grid.apply(reading(float("nan"), True))
     assert np.array_equal(grid.logodds, before) and grid.time_s == t
+
+
+def test_grid_from_dem_samples_a_plane_exactly():
+    yy, xx = np.mgrid[0:30, 0:40].astype(float)
+    dem = 3.0 + 0.2 * (5.0 * xx + 2.5) - 0.1 * (5.0 * yy + 2.5)  # 5 m DEM over a plane
+    geo = GridGeometry.from_dem(
+        dem, (0.0, 0.0), 5.0, origin_m=(20.0, 30.0), resolution_m=1.0, shape=(50, 60)
+    )
+    xy = geo.cell_xy()
+    np.testing.assert_allclose(
+        geo.elevation_m, 3.0 + 0.2 * xy[..., 0] - 0.1 * xy[..., 1], atol=1e-9
+    )
+    gx, gy = geo.elevation_gradient
+    np.testing.assert_allclose(gx, 0.2, atol=1e-9)
+    np.testing.assert_allclose(gy, -0.1, atol=1e-9)
+    assert geo.cell_of(np.array([20.2, 30.9])).tolist() == [0, 0]
+    assert geo.window_from_xy_bounds(1000.0, 1001.0, 0.0, 1.0) is None
+
+
+def test_geometry_rejects_bad_values():
+    with pytest.raises(FusionInputError, match="resolution_m"):
+        GridGeometry((0.0, 0.0), 0.0, np.zeros((3, 3)))
+    with pytest.raises(FusionInputError, match="elevation_m"):
+        GridGeometry((0.0, 0.0), 1.0, np.array([[0.0, np.nan]]))
+    with pytest.raises(FusionInputError, match="origin_m"):
+        GridGeometry((0.0,), 1.0, np.zeros((3, 3)))

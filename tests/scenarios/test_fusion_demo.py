@@ -35,7 +35,8 @@ def test_camera_images_shrink_the_alarm_and_confirm_it(demo):
     assert np.trace(after["covariance_xy_m2"]) < 0.2 * np.trace(before["covariance_xy_m2"])
     assert after["error_to_truth_m"] < 2.0
     # every alarm without the fire ends discarded
-    assert all(a["status"] == "discarded" for a in report["alarms_after_cameras"] if not a["contains_truth"])
+    others = [a for a in report["alarms_after_cameras"] if not a["contains_truth"]]
+    assert all(a["status"] == "discarded" for a in others)
 
 
 def test_outputs_written(demo):
