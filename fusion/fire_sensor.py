@@ -33,7 +33,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from fusion._validation import positive, probability
+from fusion._detection import tapered_probabilities, validate_detector
+from fusion._validation import positive
 from fusion.errors import FusionInputError
 from fusion.geometry import Pose, pose_covariance, rays_slab_bounds, sample_poses
 from fusion.logodds import LOGODDS_DTYPE, LogOddsIncrement
@@ -67,19 +68,14 @@ class FireSensorModel:
     epsilon: float = 1e-3
 
     def __post_init__(self) -> None:
-        probability("fire_sensor.p_d", self.p_d)
-        probability("fire_sensor.p_f", self.p_f)
-        if self.p_edge is not None:
-            probability("fire_sensor.p_edge", self.p_edge)
+        validate_detector(
+            "fire_sensor", self.p_d, self.p_f, self.p_edge, self.taper_exponent, self.epsilon
+        )
         for name in ("h_aperture_deg", "v_aperture_deg"):
             v = positive(f"fire_sensor.{name}", getattr(self, name))
             if v >= 180.0:
                 raise FusionInputError(f"fire_sensor.{name}: {v} must be < 180 degrees")
         positive("fire_sensor.max_range_m", self.max_range_m)
-        positive("fire_sensor.taper_exponent", self.taper_exponent)
-        eps = positive("fire_sensor.epsilon", self.epsilon)
-        if eps >= 0.5:
-            raise FusionInputError(f"fire_sensor.epsilon: {eps} must be < 0.5")
 
     @property
     def edge_probability(self) -> float:
@@ -110,11 +106,7 @@ def _confidence_xyz(
 
 def detection_probabilities(model: FireSensorModel, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``P_D(x)`` and ``P_F(x)`` of eqs. (8)-(9) from the confidence ``c`` (same shape)."""
-    pe = model.edge_probability
-    lo, hi = model.epsilon, 1.0 - model.epsilon
-    p_d = np.clip(pe + c * (model.p_d - pe), lo, hi)  # eq. (8): P_D - w_D
-    p_f = np.clip(pe + c * (model.p_f - pe), lo, hi)  # eq. (9): P_F - w_F
-    return p_d, p_f
+    return tapered_probabilities(model.p_d, model.p_f, model.edge_probability, c, model.epsilon)
 
 
 def _log_ratio_from_confidences(
