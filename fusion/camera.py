@@ -28,23 +28,35 @@ Cells are left unchanged (log ratio exactly 0) when their nominal projection fal
 image, when they are closer than ``near_m`` or behind the camera for any sigma point, beyond the
 range, or marked not visible by the caller (a per-cell visibility mask, or a depth image: a
 cell deeper than the depth at its pixel plus a tolerance is occluded).
+
+Implementation notes (:func:`camera_increment`, the hot path). The footprint's camera-frame
+coordinates are separable over the grid window's rows and columns, and the range test is skipped
+when the whole window is within range. The UT is evaluated per cell as deviations of the sigma
+points from the nominal projection, in float32 (:class:`_SigmaPoints`: relative error ~2e-5 of
+the covariance, ~1e-4 px of the mean, 1e-3 px far off the image). While it runs, the image's
+scale-space levels that the cells will need (predicted from a sample of them) are built in a
+background thread; which levels are built, and when, never changes a value. Every per-cell
+result is independent of the other cells, bit for bit.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from fusion._validation import finite_array, positive, probability
 from fusion.errors import FusionInputError
-from fusion.geometry import Pose, pose_covariance, rays_slab_bounds, so3_exp
-from fusion.image_expectation import GaussianImageExpectation
+from fusion.geometry import Pose, pose_covariance, so3_exp
+from fusion.image_expectation import GaussianImageExpectation, background
 from fusion.logodds import LOGODDS_DTYPE, LogOddsIncrement
 from fusion.unscented import psd_sqrt
 
 _UT_DIM = 9  # 6 pose + 3 cell-position components
 _WINDOW_RAYS = 9  # rays per image axis used to bound the footprint
+_UT_CHUNK = 8192  # cells per batch of the UT
+_PREFETCH_SAMPLE = 256  # cells whose covariances predict the scale-space levels needed
 
 
 @dataclass(frozen=True)
@@ -148,7 +160,13 @@ class CameraSensorModel:
         d2 = (np.asarray(distance_m, dtype=np.float64) / self.range_m) ** 2
         c = np.clip(1.0 - d2**self.taper_exponent, 0.0, 1.0)
         lo, hi = self.epsilon, 1.0 - self.epsilon
-        return np.clip(pe + c * (self.p_d - pe), lo, hi), np.clip(pe + c * (self.p_f - pe), lo, hi)
+
+        def weighted(p: float) -> np.ndarray:
+            if p == pe:  # pe + c (p - pe) is pe exactly
+                return np.full(c.shape, min(max(pe, lo), hi))
+            return np.clip(pe + c * (p - pe), lo, hi)
+
+        return weighted(self.p_d), weighted(self.p_f)
 
 
 #: Table 1 of the paper: IR segmentation.
@@ -163,9 +181,13 @@ def camera_log_ratio(
     """Eq. (15) log likelihood ratio from the Gaussian-weighted fire fraction ``f`` (N,)."""
     p_d, p_f = model.detection_probabilities(distance_m)
     f = np.asarray(fire_fraction, dtype=np.float64)
-    like_h = p_d * f + (1.0 - p_d) * (1.0 - f)
-    like_nh = p_f * f + (1.0 - p_f) * (1.0 - f)
-    return np.log(like_h) - np.log(like_nh)
+    # p f + (1 - p) (1 - f) = (1 - p) + (2 p - 1) f
+    like_h = (2.0 * p_d - 1.0) * f
+    like_h += 1.0 - p_d
+    like_nh = (2.0 * p_f - 1.0) * f
+    like_nh += 1.0 - p_f
+    like_h /= like_nh
+    return np.log(like_h, out=like_h)
 
 
 def cell_extent_sqrt(
@@ -214,63 +236,227 @@ def unscented_pixel_gaussians(
         ``(mean, cov, depth_min)``: (N, 2) pixel means, (N, 2, 2) pixel covariances (px^2) and
         (N,) the smallest camera-frame depth over the sigma points (m).
     """
-    n = _UT_DIM
-    k = 3.0 - n if kappa is None else float(kappa)
-    scale = np.sqrt(n + k)
-    w0, wi = k / (n + k), 0.5 / (n + k)
     m = xyz_m.shape[0]
-    s_pose = psd_sqrt(pose_cov) * scale  # columns: sigma offsets (dt, dtheta)
-    deltas = np.concatenate([np.zeros((1, 6)), s_pose.T, -s_pose.T])  # (13, 6), nominal first
-    rots = so3_exp(deltas[:, 3:]) @ pose.rotation  # (13, 3, 3) sensor-to-world rotations
-    pos = pose.position_m + deltas[:, :3]
-    # Camera-frame coordinates R_s^T (x - t_s) of all cells for the 13 poses, one GEMM per axis:
-    # component a of R_s^T x is (column a of R_s) . x.
-    xt = np.ascontiguousarray(xyz_m.T)  # (3, N)
-    offs = np.einsum("sja,sj->sa", rots, pos)  # (13, 3): R_s^T t_s
-    comp = [rots[:, :, a] @ xt - offs[:, a, None] for a in range(3)]  # 3 x (13, N)
-    # Cell-extent sigma points seen from the nominal pose: +-scale * R^T L[:, c] (3 columns).
+    pc = pose.world_to_sensor(xyz_m)
+    # columns R^T L[:, c] of the cell offsets in the camera frame, (N, column, axis)
     cols = (cell_sqrt.transpose(0, 2, 1).reshape(m * 3, 3) @ pose.rotation).reshape(m, 3, 3)
-    cols *= scale
-    xyz_sig = []
-    for a in range(3):
-        c = cols[:, :, a].T  # (3 columns, N)
-        xyz_sig.append(np.concatenate([comp[a], comp[a][0] + c, comp[a][0] - c]))  # (19, N)
-    x, y, z = xyz_sig
-    depth_min = z.min(axis=0)
-    iz = 1.0 / np.where(z > 0.0, z, 1.0)
-    a_u = x * iz
-    a_v = y * iz
-    w = np.full(2 * n + 1, wi)
-    w[0] = w0
-    mu_a, mu_b = w @ a_u, w @ a_v
-    a_u -= mu_a
-    a_v -= mu_b
-    cuu = w @ (a_u * a_u) * camera.fx**2
-    cvv = w @ (a_v * a_v) * camera.fy**2
-    cuv = w @ (a_u * a_v) * (camera.fx * camera.fy)
-    mu_u = camera.fx * mu_a + camera.cx
-    mu_v = camera.fy * mu_b + camera.cy
+    live = [c for c in range(3) if np.any(cols[:, c])]  # columns that move the point
+    offsets = np.ascontiguousarray(cols[:, live].transpose(2, 1, 0), dtype=np.float32)
+    sigma = _SigmaPoints(camera, pose, pose_cov, offsets, kappa)
+    mu_u, mu_v, a, b, c, depth_min = sigma.moments(pc[:, 0], pc[:, 1], pc[:, 2], offsets)
     cov = np.empty((m, 2, 2))
-    cov[:, 0, 0], cov[:, 1, 1] = cuu, cvv
-    cov[:, 0, 1] = cov[:, 1, 0] = cuv
-    # A negative centre weight (kappa < 0) can make the estimate slightly indefinite.
-    cov = _floor_eigen(cov, 1e-9)
-    return np.stack([mu_u, mu_v], axis=-1), cov, depth_min
+    cov[:, 0, 0], cov[:, 1, 1] = a, c
+    cov[:, 0, 1] = cov[:, 1, 0] = b
+    return np.stack([mu_u, mu_v], axis=-1).astype(np.float64), cov, depth_min
 
 
-def _floor_eigen(cov: np.ndarray, floor: float) -> np.ndarray:
-    a, b, c = cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]
+def _perturbed_poses(pose: Pose, pose_cov: np.ndarray, scale: float) -> tuple[np.ndarray, ...]:
+    """The poses ``pose (+-) scale * sqrt(cov)[:, j]``: (12, 6) displacements and rotations."""
+    s_pose = psd_sqrt(pose_cov) * scale
+    deltas = np.concatenate([s_pose.T, -s_pose.T])
+    return deltas, so3_exp(deltas[:, 3:]) @ pose.rotation
+
+
+class _SigmaPoints:
+    """The UT of :func:`unscented_pixel_gaussians` for one pose, from camera-frame cells.
+
+    Divided by the nominal depth ``z0``, the camera-frame point of every sigma point is affine
+    in the features ``(a0, b0, 1, 1 / z0)`` (``(a0, b0) = (x0, y0) / z0``, the nominal
+    projection): for the pose points, ``R_s^T (R p + t - t_s) / z0``; for the cell offsets,
+    ``(p +- q) / z0``. One matrix product gives them all, ``(X, Y, D)``, and the point projects
+    to ``(X, Y) / D``. The sigma points are then handled as deviations ``d_s`` from the nominal
+    projection: the weighted mean is ``nominal + w_i sum_s d_s`` and the covariance
+    ``w_i sum_s d_s d_s^T - m m^T`` (``m`` the mean's offset, ``w_i`` the weight of the
+    non-central points), the same UT estimate algebraically, without the cancellation of a
+    negative central weight. The arithmetic runs in float32 (relative error ~2e-5 of the
+    covariance, ~1e-4 px of the mean). Offset columns that are zero give sigma points on the
+    nominal one, which add nothing, and are left out.
+
+    Args:
+        camera: intrinsics.
+        pose: camera pose estimate.
+        pose_cov: (6, 6) pose covariance.
+        offsets: (3 axes, L, N) or, when all cells share them, (3, L, 1) float32: the L
+            nonzero columns ``R^T L[:, c]`` of the cells' offset square roots, camera frame, m.
+        kappa: UT parameter, None for ``3 - 9``.
+        perturbed: :func:`_perturbed_poses` at the UT's scale, if already computed.
+    """
+
+    def __init__(
+        self,
+        camera: PinholeCamera,
+        pose: Pose,
+        pose_cov: np.ndarray,
+        offsets: np.ndarray,
+        kappa: float | None,
+        perturbed: tuple[np.ndarray, ...] | None = None,
+    ) -> None:
+        """Set up the map from the cell features to the sigma points."""
+        n = _UT_DIM
+        k = 3.0 - n if kappa is None else float(kappa)
+        scale = np.sqrt(n + k)
+        self.camera = camera
+        self.wi = 0.5 / (n + k)
+        # pose sigma points: R_s = Exp(dtheta) R, t_s = t + dt
+        if perturbed is None:
+            perturbed = _perturbed_poses(pose, pose_cov, scale)
+        deltas, rots = perturbed
+        rot = pose.rotation
+        rots_t = rots.transpose(0, 2, 1)  # R_s^T
+        self.scale = np.float32(scale)
+        self.per_cell = offsets.shape[2] > 1
+        n_off = offsets.shape[1]
+        self.n_pts = 12 + 2 * n_off
+        # Rows of (X, Y, D) per sigma point: "general" ones from all four features; those of
+        # points that leave the rotation unchanged (pose translations, shared cell offsets)
+        # are (a0, b0, 1) + k / z0; then, per cell, the cells' own offsets.
+        moved = ~np.all(deltas[:, 3:] == 0.0, axis=1)  # the rotation changes
+        lin = (rots_t[moved] @ rot).transpose(1, 0, 2)  # (3, G, 3): R_s^T R
+        shift = -np.einsum("sij,sj->is", rots_t, deltas[:, :3])  # (3, 12): -R_s^T dt
+        self.n_general = int(moved.sum())
+        k_iz = [shift[:, ~moved]]
+        if not self.per_cell:  # the same offsets for every cell: sigma points +-q
+            q = offsets[:, :, 0] * scale
+            k_iz.append(np.stack([q, -q], axis=2).reshape(3, -1))
+        self.k_iz = np.concatenate(k_iz, axis=1).astype(np.float32)[:, :, None]
+        with_iz = bool(np.any(shift[:, moved]))
+        gmat = np.concatenate([lin, shift[:, moved, None]], axis=2) if with_iz else lin
+        self.gmat = gmat.astype(np.float32)  # (3, G, K) with K = 4 or 3 features
+
+    def _fill(self, buf: np.ndarray, fs: np.ndarray, q: np.ndarray | None) -> None:
+        """The sigma points' ``(X, Y, D)``, (3, points, C), of cells with features ``fs``."""
+        g, k = self.n_general, self.gmat.shape[2]
+        t = g + self.k_iz.shape[1]
+        if g:  # without BLAS: OpenBLAS would run these thin products on its threads, which
+            # then spin for the CPU that the background scale-space construction is using
+            np.einsum("aij,jk->aik", self.gmat, fs[:k], out=buf[:, :g])
+        np.multiply(self.k_iz, fs[3], out=buf[:, g:t])
+        buf[:, g:t] += fs[:3, None, :]
+        if q is not None:
+            qs = q * fs[3]
+            np.add(fs[:3, None, :], qs, out=buf[:, t::2])
+            np.subtract(fs[:3, None, :], qs, out=buf[:, t + 1 :: 2])
+
+    def moments(
+        self, x0: np.ndarray, y0: np.ndarray, z0: np.ndarray, offsets: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """The pixel Gaussians of cells at camera-frame ``(x0, y0, z0)`` (m, (N,) each).
+
+        ``offsets`` are theirs (as in the constructor; the same array when shared).
+
+        Returns:
+            ``(mu_u, mu_v, a, b, c, depth_min)``: (N,) float32 pixel means and covariance
+            entries ``[[a, b], [b, c]]`` (px^2), and the smallest sigma-point depth (m).
+        """
+        if x0.shape[0] == 1:  # as one of two cells: a single column would be summed pairwise
+            two = self.moments(*(np.repeat(v, 2, axis=-1) for v in (x0, y0, z0, offsets)))
+            return tuple(v[:1] for v in two)
+        feats, sums, depth_min = self._sums(x0, y0, z0, offsets)
+        behind = depth_min <= 0.0
+        if behind.any():  # a sigma point behind the camera: keep finite, the cell is dropped
+            sums[:5, behind] = 0.0
+        camera = self.camera
+        fx, fy, wi = np.float32(camera.fx), np.float32(camera.fy), np.float32(self.wi)
+        su, sv = sums[0] * wi, sums[1] * wi
+        mu_u = (feats[0] + su) * fx + np.float32(camera.cx)
+        mu_v = (feats[1] + sv) * fy + np.float32(camera.cy)
+        a, b, c = self._covariances(sums)
+        return mu_u, mu_v, a, b, c, depth_min
+
+    def covariances(
+        self, x0: np.ndarray, y0: np.ndarray, z0: np.ndarray, offsets: np.ndarray, near: float
+    ) -> tuple[np.ndarray, ...]:
+        """Only the covariance entries ``(a, b, c)`` of :meth:`moments`.
+
+        They are NaN for the cells that :func:`camera_increment` leaves out, those with a sigma
+        point closer than ``near``.
+        """
+        if x0.shape[0] == 1:
+            cells = (np.repeat(v, 2, axis=-1) for v in (x0, y0, z0, offsets))
+            return tuple(v[:1] for v in self.covariances(*cells, near))
+        _, sums, depth_min = self._sums(x0, y0, z0, offsets)
+        sums[:5, depth_min <= near] = np.nan
+        return self._covariances(sums)
+
+    def _covariances(self, sums: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``(a, b, c)`` from the sums of the deviations and of their products."""
+        camera = self.camera
+        fx, fy, wi = np.float32(camera.fx), np.float32(camera.fy), np.float32(self.wi)
+        su, sv = sums[0] * wi, sums[1] * wi
+        a = (sums[2] * wi - su * su) * (fx * fx)
+        b = (sums[4] * wi - su * sv) * (fx * fy)
+        c = (sums[3] * wi - sv * sv) * (fy * fy)
+        # A negative centre weight (kappa < 0) can make the estimate slightly indefinite.
+        floor = np.float32(1e-9)
+        low = np.flatnonzero((a < floor) | ((a - floor) * (c - floor) < b * b))
+        if low.size:
+            fixed = _floor_eigen(a[low].astype(np.float64), b[low], c[low], 1e-9)
+            a[low], b[low], c[low] = fixed
+        return a, b, c
+
+    def _sums(
+        self, x0: np.ndarray, y0: np.ndarray, z0: np.ndarray, offsets: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Features (4, N), sums (6, N) of the deviations, and the smallest depth (N,).
+
+        The sums are, per cell: ``sum du``, ``sum dv``, ``sum du^2``, ``sum dv^2``,
+        ``sum du dv`` over the non-central sigma points, and the smallest ``D``.
+        """
+        m = x0.shape[0]
+        n_pts = self.n_pts
+        with np.errstate(divide="ignore"):
+            iz = 1.0 / z0
+        feats = np.empty((4, m), dtype=np.float32)
+        np.multiply(x0, iz, out=feats[0], casting="same_kind")
+        np.multiply(y0, iz, out=feats[1], casting="same_kind")
+        feats[2] = 1.0
+        feats[3] = iz
+        if not np.all(np.isfinite(feats[3])):  # on the camera plane: finite, dropped later
+            feats[:, ~np.isfinite(feats[3])] = 0.0
+        q = offsets * self.scale if self.per_cell else None
+        sums = np.empty((6, m), dtype=np.float32)
+        # the smallest depth z0 D is z0 times the largest D behind the camera (z0 < 0)
+        largest = np.empty(m, dtype=np.float32) if z0.min() <= 0.0 else None
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            for st in range(0, m, _UT_CHUNK):
+                # never a single column: numpy would sum it pairwise rather than row by row
+                sl = slice(max(min(st, m - 2), 0), min(st + _UT_CHUNK, m))
+                fs = feats[:, sl]
+                buf = np.empty((3, n_pts, sl.stop - sl.start), dtype=np.float32)
+                self._fill(buf, fs, None if q is None else q[:, :, sl])
+                du, dv, den = buf
+                den.min(axis=0, out=sums[5, sl])
+                if largest is not None:
+                    den.max(axis=0, out=largest[sl])
+                inv = np.reciprocal(den, out=den)
+                du *= inv
+                du -= fs[0]
+                dv *= inv
+                dv -= fs[1]
+                du.sum(axis=0, out=sums[0, sl])
+                dv.sum(axis=0, out=sums[1, sl])
+                np.einsum("ij,ij->j", du, du, out=sums[2, sl])
+                np.einsum("ij,ij->j", dv, dv, out=sums[3, sl])
+                np.einsum("ij,ij->j", du, dv, out=sums[4, sl])
+        depth_min = z0 * np.minimum(sums[5], 1.0)
+        if largest is not None:
+            depth_min = np.where(z0 > 0.0, depth_min, z0 * np.maximum(largest, 1.0))
+        return feats, sums, depth_min
+
+
+def _floor_eigen(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, floor: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Covariances ``[[a, b], [b, c]]`` with their eigenvalues raised to at least ``floor``."""
     tr, rad = 0.5 * (a + c), np.sqrt(0.25 * (a - c) ** 2 + b * b)
-    if np.all(tr - rad >= floor):
-        return cov
     lam1, lam2 = np.maximum(tr + rad, floor), np.maximum(tr - rad, floor)
     ang = 0.5 * np.arctan2(2.0 * b, a - c)
     co, si = np.cos(ang), np.sin(ang)
-    out = np.empty_like(cov)
-    out[:, 0, 0] = lam1 * co * co + lam2 * si * si
-    out[:, 1, 1] = lam1 * si * si + lam2 * co * co
-    out[:, 0, 1] = out[:, 1, 0] = (lam1 - lam2) * co * si
-    return out
+    return (
+        lam1 * co * co + lam2 * si * si,
+        (lam1 - lam2) * co * si,
+        lam1 * si * si + lam2 * co * co,
+    )
 
 
 def validate_binary_image(
@@ -363,66 +549,228 @@ def camera_candidates(
     Returns ``(window, flat_index, xyz)``: the cells whose nominal projection is on the image,
     in front of the camera, within range and visible; ``xyz`` their (N, 3) centres.
     """
+    fp = _footprint(reading, geometry)
+    if fp is None:
+        return None, np.zeros(0, dtype=np.intp), np.zeros((0, 3))
+    window, flat = fp.window, fp.flat
+    w = window[1].stop - window[1].start
+    xyz = np.empty((flat.size, 3))
+    xyz[:, 0] = fp.x_m.take(flat % w)
+    xyz[:, 1] = fp.y_m.take(flat // w)
+    xyz[:, 2] = fp.z_m.take(flat)
+    return window, flat, xyz
+
+
+@dataclass(frozen=True, eq=False)
+class _Footprint:
+    """Cells a reading may update (:func:`_footprint`)."""
+
+    window: tuple[slice, slice]
+    flat: np.ndarray  # flat indices into the window of the kept cells
+    x_m: np.ndarray  # (w,) world x of the window's columns
+    y_m: np.ndarray  # (h,) world y of its rows
+    z_m: np.ndarray  # (h * w,) cell elevations
+    cam_xyz: tuple[np.ndarray, np.ndarray, np.ndarray]  # camera-frame coordinates of kept cells
+    dist2_m2: np.ndarray  # squared distances to the camera of the kept cells
+
+
+@functools.lru_cache(maxsize=8)
+def _border_rays(fx: float, fy: float, cx: float, cy: float, width: int, height: int) -> np.ndarray:
+    """Unit camera-frame rays through a grid of points spanning the image, (M, 3)."""
+    us = np.linspace(-0.5, width - 0.5, _WINDOW_RAYS)
+    vs = np.linspace(-0.5, height - 0.5, _WINDOW_RAYS)
+    uu, vv = np.meshgrid(us, vs)
+    dirs = np.stack([(uu.ravel() - cx) / fx, (vv.ravel() - cy) / fy, np.ones(uu.size)], 1)
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    dirs.setflags(write=False)
+    return dirs
+
+
+def _footprint_bounds(
+    reading: CameraReading, geometry, perturbed: tuple[np.ndarray, ...]
+) -> tuple[float, ...] | None:
+    """XY bounds of the view (rays at the image border, poses at +-sqrt(3) sigma).
+
+    The same bound as :func:`fusion.geometry.rays_slab_bounds` over the nominal and the 12
+    perturbed poses (:func:`_perturbed_poses` at the scale sqrt(3)), all at once.
+    """
+    cam = reading.camera
+    dirs = _border_rays(cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height)
+    rots = np.concatenate([reading.pose.rotation[None], perturbed[1]])  # (13, 3, 3)
+    pos = reading.pose.position_m + np.concatenate([np.zeros((1, 3)), perturbed[0][:, :3]])
+    d = dirs @ rots.transpose(0, 2, 1)  # world ray directions (13, M, 3)
+    z_lo, z_hi = geometry.elevation_range_m
+    z0 = pos[:, 2:3]
+    dz = d[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_a = (z_lo - z0) / dz
+        s_b = (z_hi - z0) / dz
+    s0 = np.minimum(s_a, s_b)
+    s1 = np.maximum(s_a, s_b)
+    level = dz == 0.0
+    if level.any():  # rays parallel to the slab: all of it or nothing
+        inside = np.broadcast_to((z_lo <= z0) & (z0 <= z_hi), dz.shape)
+        s0[level] = np.where(inside[level], -np.inf, np.inf)
+        s1[level] = np.where(inside[level], np.inf, -np.inf)
+    np.maximum(s0, 0.0, out=s0)
+    np.minimum(s1, reading.model.range_m, out=s1)
+    ok = s0 <= s1
+    if not ok.any():
+        return None
+    lo, hi = [np.inf, np.inf], [-np.inf, -np.inf]
+    for s in (s0, s1):
+        for ax in range(2):
+            e = pos[:, ax : ax + 1] + s * d[..., ax]
+            lo[ax] = min(lo[ax], float(e.min(where=ok, initial=np.inf)))
+            hi[ax] = max(hi[ax], float(e.max(where=ok, initial=-np.inf)))
+    return lo[0], hi[0], lo[1], hi[1]
+
+
+def _footprint(
+    reading: CameraReading, geometry, perturbed: tuple[np.ndarray, ...] | None = None
+) -> _Footprint | None:
+    """:func:`camera_candidates` with the intermediate results the UT path reuses.
+
+    ``perturbed``: :func:`_perturbed_poses` at the scale sqrt(3), if already known.
+    """
     if reading.visibility is not None and reading.visibility.shape != geometry.shape:
         raise FusionInputError(
             f"camera.visibility: shape {reading.visibility.shape} does not match the grid "
             f"{geometry.shape}"
         )
-    cam, model = reading.camera, reading.model
-    us = np.linspace(-0.5, cam.width - 0.5, _WINDOW_RAYS)
-    vs = np.linspace(-0.5, cam.height - 0.5, _WINDOW_RAYS)
-    uu, vv = np.meshgrid(us, vs)
-    dirs = np.stack(
-        [(uu.ravel() - cam.cx) / cam.fx, (vv.ravel() - cam.cy) / cam.fy, np.ones(uu.size)], 1
-    )
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    s_pose = psd_sqrt(reading.pose_covariance) * np.sqrt(3.0)
-    poses = [reading.pose] + [reading.pose.perturbed(s * d) for d in s_pose.T for s in (1.0, -1.0)]
-    bounds = rays_slab_bounds(poses, dirs, model.range_m, geometry.elevation_range_m)
+    cam, model, pose = reading.camera, reading.model, reading.pose
+    if perturbed is None:
+        perturbed = _perturbed_poses(pose, reading.pose_covariance, np.sqrt(3.0))
+    bounds = _footprint_bounds(reading, geometry, perturbed)
     window = None if bounds is None else geometry.window_from_xy_bounds(*bounds)
-    empty = np.zeros(0, dtype=np.intp)
     if window is None:
-        return None, empty, np.zeros((0, 3))
+        return None
     rows, cols = window
-    xyz = geometry.cell_xyz(rows, cols).reshape(-1, 3)
-    uv, depth = project_points(cam, reading.pose, xyz)
-    dist = np.linalg.norm(xyz - reading.pose.position_m, axis=1)
-    keep = (depth > model.near_m) & cam.inside(uv) & (dist < model.range_m)
+    ny, nx = geometry.shape
+    res = geometry.resolution_m
+    x_m = geometry.origin_m[0] + (np.arange(nx)[cols] + 0.5) * res  # as GridGeometry.cell_xy
+    y_m = geometry.origin_m[1] + (np.arange(ny)[rows] + 0.5) * res
+    z_m = geometry.elevation_m[rows, cols]
+    z_lo, z_hi = geometry.elevation_range_m
+    # camera-frame coordinates (x - t) R, separable over the window's rows and columns
+    rot, t = pose.rotation, pose.position_m
+    dx, dy = x_m - t[0], y_m - t[1]
+    if z_lo == z_hi:  # flat terrain: the elevation term is a constant
+        pc = [
+            (dx * rot[0, a])[None, :] + (dy * rot[1, a] + (z_lo - t[2]) * rot[2, a])[:, None]
+            for a in range(3)
+        ]
+    else:
+        dz = z_m - t[2]
+        pc = [
+            (dx * rot[0, a])[None, :] + (dy * rot[1, a])[:, None] + dz * rot[2, a] for a in range(3)
+        ]
+    depth = pc[2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = cam.fx * pc[0] / depth + cam.cx
+        v = cam.fy * pc[1] / depth + cam.cy
+    keep = depth > model.near_m
+    keep &= u >= -0.5
+    keep &= u < cam.width - 0.5
+    keep &= v >= -0.5
+    keep &= v < cam.height - 0.5
+    # the range test, unless the whole window (and its elevations) is within range
+    far = max(abs(dx[0]), abs(dx[-1])) ** 2 + max(abs(dy[0]), abs(dy[-1])) ** 2
+    far += max(abs(z_lo - t[2]), abs(z_hi - t[2])) ** 2
+    if far >= 0.999 * model.range_m**2:
+        keep &= pc[0] * pc[0] + pc[1] * pc[1] + depth * depth < model.range_m**2
     if reading.visibility is not None:
-        keep &= reading.visibility[rows, cols].ravel()
+        keep &= reading.visibility[rows, cols]
+    keep = keep.ravel()
     if reading.depth_m is not None:
         idx = np.flatnonzero(keep)
-        pix = np.rint(uv[idx]).astype(np.intp)
-        pix[:, 0] = np.clip(pix[:, 0], 0, cam.width - 1)
-        pix[:, 1] = np.clip(pix[:, 1], 0, cam.height - 1)
-        seen = depth[idx] <= reading.depth_m[pix[:, 1], pix[:, 0]] + reading.depth_tolerance_m
+        pu = np.clip(np.rint(u.ravel()[idx]).astype(np.intp), 0, cam.width - 1)
+        pv = np.clip(np.rint(v.ravel()[idx]).astype(np.intp), 0, cam.height - 1)
+        seen = depth.ravel()[idx] <= reading.depth_m[pv, pu] + reading.depth_tolerance_m
         keep[idx[~seen]] = False
     flat = np.flatnonzero(keep)
-    return window, flat, xyz[flat]
+    px, py, pz = (p.ravel().take(flat) for p in pc)
+    dist2 = px * px + py * py + pz * pz
+    return _Footprint(window, flat, x_m, y_m, z_m.ravel(), (px, py, pz), dist2)
+
+
+def _cell_offsets(
+    pose: Pose, geometry, window: tuple[slice, slice], flat: np.ndarray
+) -> np.ndarray:
+    """Columns ``R^T L[:, c]`` of :func:`cell_extent_sqrt` in the camera frame.
+
+    Returns (3 axes, L, N) float32, or (3, L, 1) where every cell has the same (flat terrain);
+    the DEM error's column is left out when ``elevation_sigma_m`` is 0.
+    """
+    rot = pose.rotation
+    s = geometry.resolution_m / np.sqrt(12.0)
+    sigma_z = geometry.elevation_sigma_m
+    z_lo, z_hi = geometry.elevation_range_m
+    sloped = False
+    if z_lo != z_hi:
+        gx, gy = geometry.elevation_gradient
+        gx, gy = gx[window], gy[window]
+        sloped = bool(np.any(gx) or np.any(gy))
+    n_off = 3 if sigma_z > 0.0 else 2
+    offsets = np.empty((3, n_off, flat.size if sloped else 1), dtype=np.float32)
+    for a in range(3):
+        offsets[a, 0] = s * rot[0, a]
+        offsets[a, 1] = s * rot[1, a]
+        if n_off == 3:
+            offsets[a, 2] = sigma_z * rot[2, a]
+    if sloped:  # the cell square on the terrain plane: L[2, :2] = s * gradient
+        gxs, gys = gx.ravel().take(flat), gy.ravel().take(flat)
+        for a in range(3):
+            offsets[a, 0] += (s * rot[2, a]) * gxs
+            offsets[a, 1] += (s * rot[2, a]) * gys
+    return offsets
 
 
 def camera_increment(reading: CameraReading, geometry) -> LogOddsIncrement:
     """Eqs. (14)-(15) over the camera's footprint: the UT path (fast)."""
-    window, flat, xyz = camera_candidates(reading, geometry)
-    if window is None or flat.size == 0:
+    perturbed = _perturbed_poses(reading.pose, reading.pose_covariance, np.sqrt(3.0))
+    fp = _footprint(reading, geometry, perturbed)
+    if fp is None or fp.flat.size == 0:
         return LogOddsIncrement.empty(reading.time_s, reading.source)
-    rows, cols = window
+    rows, cols = fp.window
     h, w = rows.stop - rows.start, cols.stop - cols.start
-    gx, gy = geometry.elevation_gradient
-    cell_sqrt = cell_extent_sqrt(
-        geometry.resolution_m,
-        gx[rows, cols].ravel()[flat],
-        gy[rows, cols].ravel()[flat],
-        geometry.elevation_sigma_m,
+    flat, (x0, y0, z0) = fp.flat, fp.cam_xyz
+    offsets = _cell_offsets(reading.pose, geometry, fp.window, flat)
+    n_k = _UT_DIM + (3.0 - _UT_DIM if reading.kappa is None else float(reading.kappa))
+    sigma = _SigmaPoints(
+        reading.camera,
+        reading.pose,
+        reading.pose_covariance,
+        offsets,
+        reading.kappa,
+        perturbed if n_k == 3.0 else None,  # the footprint's poses are the UT's sigma points
     )
-    mean, cov, depth_min = unscented_pixel_gaussians(
-        reading.camera, reading.pose, reading.pose_covariance, xyz, cell_sqrt, reading.kappa
-    )
+    expectation = GaussianImageExpectation(reading.image)
+    pool = background()
+    pending = None
+    if expectation.any_fire and pool is not None:
+        # Build the image's scale-space levels (OpenCV, off the GIL) in the background while
+        # the UT runs here: the levels needed are predicted from a sample of the cells.
+        sample = slice(None, None, max(flat.size // _PREFETCH_SAMPLE, 1))
+        sample_off = offsets[:, :, sample] if offsets.shape[2] > 1 else offsets
+        sa, sb, sc = sigma.covariances(
+            x0[sample], y0[sample], z0[sample], sample_off, reading.model.near_m
+        )
+        pending = pool.submit(expectation.prefetch, sa, sb, sc)
+    try:
+        mu_u, mu_v, a, b, c, depth_min = sigma.moments(x0, y0, z0, offsets)
+    finally:
+        if pending is not None:
+            pending.result()
     ok = depth_min > reading.model.near_m
-    f = GaussianImageExpectation(reading.image).expect(mean[ok], cov[ok])
-    dist = np.linalg.norm(xyz[ok] - reading.pose.position_m, axis=1)
+    dist = np.sqrt(fp.dist2_m2)
+    if not ok.all():
+        idx = np.flatnonzero(ok)
+        flat, dist = flat[idx], dist[idx]
+        mu_u, mu_v, a, b, c = (x[idx] for x in (mu_u, mu_v, a, b, c))
+    f = expectation.expect_moments(mu_u, mu_v, a, b, c)
     values = np.zeros(h * w, dtype=LOGODDS_DTYPE)
-    values[flat[ok]] = camera_log_ratio(reading.model, f, dist)
+    values[flat] = camera_log_ratio(reading.model, f, dist)
     return LogOddsIncrement(
         reading.time_s, rows.start, cols.start, values.reshape(h, w), reading.source
     )
