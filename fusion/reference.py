@@ -63,6 +63,40 @@ def fire_sensor_log_ratio_bruteforce(
     return out
 
 
+_HALTON_BASES = (2, 3, 5, 7, 11, 13, 17, 19)
+
+
+def halton(n: int, dim: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` randomised Halton points in ``[0, 1)^dim`` (Cranley-Patterson random shift).
+
+    The randomly shifted point set is an unbiased quasi-Monte-Carlo design: each coordinate is
+    uniform, and its error for smooth or edge-like integrands shrinks faster than ``1/sqrt(n)``.
+    """
+    if not 1 <= dim <= len(_HALTON_BASES):
+        raise ValueError(f"halton: dim must be in 1..{len(_HALTON_BASES)}, got {dim}")
+    out = np.zeros((n, dim))
+    for d, base in enumerate(_HALTON_BASES[:dim]):
+        i, frac = np.arange(1, n + 1), 1.0 / base
+        while np.any(i > 0):
+            out[:, d] += frac * (i % base)
+            i //= base
+            frac /= base
+    return np.mod(out + rng.random(dim), 1.0)
+
+
+def _pose_normals(n: int, rng: np.random.Generator, sampler: str) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 6) standard normals for the pose and (n, 2) uniforms in [0, 1) for the cell offset."""
+    if sampler == "halton":
+        u = halton(n, 8, rng)
+        radius = np.sqrt(-2.0 * np.log(np.maximum(1.0 - u[:, 0:6:2], 1e-300)))  # Box-Muller
+        angle = 2.0 * np.pi * u[:, 1:6:2]
+        normals = np.concatenate([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
+        return normals, u[:, 6:8]
+    if sampler in ("random", "antithetic"):
+        return rng.standard_normal((n, 6)), rng.random((n, 2))
+    raise ValueError(f"sampler: {sampler!r} is not 'antithetic', 'random' or 'halton'")
+
+
 def camera_fire_fraction_monte_carlo(
     reading: CameraReading,
     geometry,
@@ -71,16 +105,17 @@ def camera_fire_fraction_monte_carlo(
     window: tuple[slice, slice],
     n_samples: int,
     rng: np.random.Generator,
-    antithetic: bool = True,
+    sampler: str = "antithetic",
 ) -> np.ndarray:
     """Monte-Carlo estimate of the fire fraction ``f`` of cells (N,) (eq. 7 by sampling).
 
     Each sample draws a pose ``q ~ N(q_est, Sigma)`` shared by all cells and, per cell, a point
     uniform over the cell on its terrain plane plus the DEM error; the pixel it projects to is
-    looked up (nearest pixel, mirrored at the borders). With ``antithetic`` the samples come
-    in mirrored pairs (pose error and cell offset negated), the classic variance reduction
-    that removes most of the noise where the image edge crosses the Gaussian's centre; the
-    estimator stays unbiased, and ``n_samples`` counts both members of each pair.
+    looked up (nearest pixel, mirrored at the borders). ``sampler`` chooses the design, all
+    unbiased: ``"random"`` (independent samples), ``"antithetic"`` (mirrored pairs, pose error
+    and cell offset negated; ``n_samples`` counts both members) or ``"halton"`` (randomised
+    quasi-Monte-Carlo: shifted Halton points for the pose, through Box-Muller, and for the
+    cell offsets, shifted independently per cell).
     """
     cam = reading.camera
     rows, cols = window
@@ -92,14 +127,21 @@ def camera_fire_fraction_monte_carlo(
     hits = np.zeros(n)
     count = np.zeros(n)
     sqrt_cov = psd_sqrt(reading.pose_covariance)
+    normals, uniforms = _pose_normals(n_samples, rng, sampler)
+    antithetic = sampler == "antithetic"
+    cell_shift = rng.random((n, 2)) if sampler == "halton" else None
     img = reading.image
+    delta, off, z_err = np.zeros(6), np.zeros((n, 2)), np.zeros(n)  # set at every even k
     for k in range(n_samples):
-        if not antithetic or k % 2 == 0:
-            delta = rng.standard_normal(6) @ sqrt_cov.T
-            off = rng.uniform(-0.5 * res, 0.5 * res, size=(n, 2))
-            z_err = rng.standard_normal(n)
-        else:  # the mirrored partner of the previous draw
+        if antithetic and k % 2 == 1:  # the mirrored partner of the previous draw
             delta, off, z_err = -delta, -off, -z_err
+        else:
+            delta = sqrt_cov @ normals[k]
+            if cell_shift is None:
+                off = rng.uniform(-0.5 * res, 0.5 * res, size=(n, 2))
+            else:
+                off = (np.mod(uniforms[k] + cell_shift, 1.0) - 0.5) * res
+            z_err = rng.standard_normal(n)
         pose = reading.pose.perturbed(delta)
         dz = gx * off[:, 0] + gy * off[:, 1] + geometry.elevation_sigma_m * z_err
         pts = xyz_m + np.column_stack([off, dz])
@@ -118,7 +160,7 @@ def camera_log_ratio_monte_carlo(
     geometry,
     n_samples: int,
     rng: np.random.Generator,
-    antithetic: bool = True,
+    sampler: str = "antithetic",
 ) -> tuple[tuple[slice, slice] | None, np.ndarray]:
     """Camera log likelihood ratio by Monte-Carlo integration of eq. (7).
 
@@ -134,7 +176,7 @@ def camera_log_ratio_monte_carlo(
     values = np.zeros(h * w)
     if flat.size:
         f = camera_fire_fraction_monte_carlo(
-            reading, geometry, xyz, flat, window, n_samples, rng, antithetic
+            reading, geometry, xyz, flat, window, n_samples, rng, sampler
         )
         dist = np.linalg.norm(xyz - reading.pose.position_m, axis=1)
         values[flat] = camera_log_ratio(reading.model, f, dist)

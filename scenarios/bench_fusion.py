@@ -15,9 +15,13 @@ Scenes (all at 1 m resolution, prior 0.01):
 * ``alarms_ms``: eq. (16) on a grid with three blobs and scattered noise.
 * ``ut_vs_mc``: the camera update by the UT path against the Monte-Carlo reference of eq. (7)
   with 500 samples on the same reading: ``speedup`` (MC time / UT time) and ``max_abs_dp``,
-  the largest difference in posterior probability over the footprint. The MC estimate has its
-  own sampling noise; ``mc_self_max_abs_dp`` (two MC runs with different seeds) shows how much
-  of ``max_abs_dp`` it explains, and ``max_abs_dp_vs_mc_4000`` compares with 4000 samples.
+  the largest difference in posterior probability (from the prior 0.01) over the footprint.
+  The reference draws its 500 samples as randomised quasi-Monte-Carlo (shifted Halton points,
+  ``fusion.reference``), which is unbiased and about a third less noisy than independent
+  samples. A 500-sample estimate still has its own noise: ``mc_self_max_abs_dp`` (two
+  reference runs with different seeds) shows how much of ``max_abs_dp`` that explains;
+  ``max_abs_dp_vs_antithetic_mc_500`` and ``max_abs_dp_vs_mc_4000`` compare with 500
+  antithetic and 4000 antithetic samples.
 
 The same scenes are built on a 400 x 400 and a 2000 x 2000 grid; sensor updates cost what
 their footprint costs, so the two figures should be close.
@@ -133,9 +137,10 @@ def bench_ut_vs_mc(repeats: int) -> dict[str, float]:
     ut_ms = _median_ms(lambda: camera_increment(rd, geo), repeats)
     inc = camera_increment(rd, geo)
     t0 = time.perf_counter()
-    _, mc = camera_log_ratio_monte_carlo(rd, geo, 500, np.random.default_rng(11))
+    _, mc = camera_log_ratio_monte_carlo(rd, geo, 500, np.random.default_rng(11), "halton")
     mc_ms = 1e3 * (time.perf_counter() - t0)
-    _, mc_b = camera_log_ratio_monte_carlo(rd, geo, 500, np.random.default_rng(12))
+    _, mc_b = camera_log_ratio_monte_carlo(rd, geo, 500, np.random.default_rng(12), "halton")
+    _, mc_anti = camera_log_ratio_monte_carlo(rd, geo, 500, np.random.default_rng(14))
     _, mc_4k = camera_log_ratio_monte_carlo(rd, geo, 4000, np.random.default_rng(13))
     l0 = float(logit(0.01))
 
@@ -149,7 +154,9 @@ def bench_ut_vs_mc(repeats: int) -> dict[str, float]:
         "mc_samples": 500,
         "speedup": round(mc_ms / ut_ms, 1),
         "max_abs_dp": round(float(np.abs(p_ut - post(mc)).max()), 5),
+        "mc_sampler": "halton (randomised QMC)",
         "mc_self_max_abs_dp": round(float(np.abs(post(mc_b) - post(mc)).max()), 5),
+        "max_abs_dp_vs_antithetic_mc_500": round(float(np.abs(p_ut - post(mc_anti)).max()), 5),
         "max_abs_dp_vs_mc_4000": round(float(np.abs(p_ut - post(mc_4k)).max()), 5),
         "prior": 0.01,
     }

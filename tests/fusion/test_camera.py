@@ -260,3 +260,19 @@ def test_bad_intrinsics():
         PinholeCamera(-1.0, 1.0, 0.0, 0.0, 10, 10)
     with pytest.raises(FusionInputError, match="width"):
         PinholeCamera(1.0, 1.0, 0.0, 0.0, 0, 10)
+
+
+@pytest.mark.parametrize("sampler", ["random", "antithetic", "halton"])
+def test_monte_carlo_samplers_agree(sampler):
+    """Each design of the reference estimates the same f (tolerance 0.05 with 2000 samples)."""
+    geo = terrain()
+    pose = oblique_pose()
+    rd = CameraReading(0.0, fire_image(geo, pose), CAM, pose, COV, VISUAL_CAMERA)
+    window, flat, xyz = camera_candidates(rd, geo)
+    rng = np.random.default_rng(4)
+    f_ref = camera_fire_fraction_monte_carlo(rd, geo, xyz, flat, window, 4000, rng)
+    f = camera_fire_fraction_monte_carlo(rd, geo, xyz, flat, window, 2000, rng, sampler)
+    assert np.abs(f - f_ref).max() < 0.05
+    assert np.abs(np.mean(f - f_ref)) < 2e-3  # unbiased
+    with pytest.raises(ValueError, match="sampler"):
+        camera_fire_fraction_monte_carlo(rd, geo, xyz, flat, window, 10, rng, "sobol")
