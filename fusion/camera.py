@@ -46,7 +46,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fusion._validation import finite_array, positive, probability
+from fusion._detection import tapered_probabilities, validate_detector
+from fusion._validation import finite_array, positive
 from fusion.errors import FusionInputError
 from fusion.geometry import Pose, pose_covariance, so3_exp
 from fusion.image_expectation import GaussianImageExpectation, background
@@ -143,30 +144,18 @@ class CameraSensorModel:
     near_m: float = 0.5
 
     def __post_init__(self) -> None:
-        probability("camera_model.p_d", self.p_d)
-        probability("camera_model.p_f", self.p_f)
-        if self.p_edge is not None:
-            probability("camera_model.p_edge", self.p_edge)
+        validate_detector(
+            "camera_model", self.p_d, self.p_f, self.p_edge, self.taper_exponent, self.epsilon
+        )
         positive("camera_model.range_m", self.range_m)
-        positive("camera_model.taper_exponent", self.taper_exponent)
-        eps = positive("camera_model.epsilon", self.epsilon)
-        if eps >= 0.5:
-            raise FusionInputError(f"camera_model.epsilon: {eps} must be < 0.5")
         positive("camera_model.near_m", self.near_m)
 
     def detection_probabilities(self, distance_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``P_D(d)`` and ``P_F(d)`` (eqs. 8-9 with distance-only weights), clipped."""
         pe = self.p_f if self.p_edge is None else self.p_edge
-        d2 = (np.asarray(distance_m, dtype=np.float64) / self.range_m) ** 2
+        d2 = np.square(np.asarray(distance_m, dtype=np.float32) * np.float32(1.0 / self.range_m))
         c = np.clip(1.0 - d2**self.taper_exponent, 0.0, 1.0)
-        lo, hi = self.epsilon, 1.0 - self.epsilon
-
-        def weighted(p: float) -> np.ndarray:
-            if p == pe:  # pe + c (p - pe) is pe exactly
-                return np.full(c.shape, min(max(pe, lo), hi))
-            return np.clip(pe + c * (p - pe), lo, hi)
-
-        return weighted(self.p_d), weighted(self.p_f)
+        return tapered_probabilities(self.p_d, self.p_f, pe, c, self.epsilon)
 
 
 #: Table 1 of the paper: IR segmentation.
@@ -178,9 +167,12 @@ VISUAL_CAMERA = CameraSensorModel(p_d=0.90, p_f=0.03)
 def camera_log_ratio(
     model: CameraSensorModel, fire_fraction: np.ndarray, distance_m: np.ndarray
 ) -> np.ndarray:
-    """Eq. (15) log likelihood ratio from the Gaussian-weighted fire fraction ``f`` (N,)."""
+    """Eq. (15) log likelihood ratio from the Gaussian-weighted fire fraction ``f`` (N,).
+
+    Computed in float32, the precision in which increments are stored.
+    """
     p_d, p_f = model.detection_probabilities(distance_m)
-    f = np.asarray(fire_fraction, dtype=np.float64)
+    f = np.asarray(fire_fraction, dtype=np.float32)
     # p f + (1 - p) (1 - f) = (1 - p) + (2 p - 1) f
     like_h = (2.0 * p_d - 1.0) * f
     like_h += 1.0 - p_d
