@@ -49,7 +49,7 @@ import numpy as np
 from fusion._detection import tapered_probabilities, validate_detector
 from fusion._validation import finite_array, positive
 from fusion.errors import FusionInputError
-from fusion.geometry import Pose, pose_covariance, so3_exp
+from fusion.geometry import Pose, pose_covariance, range_disc_bounds, so3_exp, union_bounds
 from fusion.image_expectation import GaussianImageExpectation, background
 from fusion.logodds import LOGODDS_DTYPE, LogOddsIncrement
 from fusion.unscented import psd_sqrt
@@ -584,7 +584,8 @@ def _footprint_bounds(
     """XY bounds of the view (rays at the image border, poses at +-sqrt(3) sigma).
 
     The same bound as :func:`fusion.geometry.rays_slab_bounds` over the nominal and the 12
-    perturbed poses (:func:`_perturbed_poses` at the scale sqrt(3)), all at once.
+    perturbed poses (:func:`_perturbed_poses` at the scale sqrt(3)), all at once, including
+    the range disc when a ray is cut by the range or misses the slab.
     """
     cam = reading.camera
     dirs = _border_rays(cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height)
@@ -604,8 +605,10 @@ def _footprint_bounds(
         inside = np.broadcast_to((z_lo <= z0) & (z0 <= z_hi), dz.shape)
         s0[level] = np.where(inside[level], -np.inf, np.inf)
         s1[level] = np.where(inside[level], np.inf, -np.inf)
+    rng_m = reading.model.range_m
+    clipped = bool(np.any((s1 > rng_m) | (s1 < 0.0)))  # see fusion.geometry.rays_slab_bounds
     np.maximum(s0, 0.0, out=s0)
-    np.minimum(s1, reading.model.range_m, out=s1)
+    np.minimum(s1, rng_m, out=s1)
     ok = s0 <= s1
     if not ok.any():
         return None
@@ -615,7 +618,10 @@ def _footprint_bounds(
             e = pos[:, ax : ax + 1] + s * d[..., ax]
             lo[ax] = min(lo[ax], float(e.min(where=ok, initial=np.inf)))
             hi[ax] = max(hi[ax], float(e.max(where=ok, initial=-np.inf)))
-    return lo[0], hi[0], lo[1], hi[1]
+    box = (lo[0], hi[0], lo[1], hi[1])
+    if clipped:  # the far edge is the range sphere between the rays: add the range disc
+        box = union_bounds(box, range_disc_bounds(pos, rng_m, (z_lo, z_hi)))
+    return box
 
 
 def _footprint(

@@ -165,8 +165,9 @@ def footprint_bounds(
     """World ``(x_min, x_max, y_min, y_max)`` bounding the field of view within a height slab.
 
     The field of view (apertures and range) intersected with the slab ``z_min <= z <= z_max``
-    of the terrain is convex; its extent is taken over a fan of rays and is exact to well below
-    a cell (callers pad by one cell). Returns None when the field of view misses the slab.
+    of the terrain is convex; its extent is taken over a fan of rays, plus the range disc when
+    the range cuts a ray (:func:`fusion.geometry.rays_slab_bounds`). Returns None when the field
+    of view misses the slab.
     """
     dirs = _fan_directions(model.h_aperture_deg, model.v_aperture_deg)
     return rays_slab_bounds(poses, dirs, model.max_range_m, z_range_m)
@@ -206,8 +207,14 @@ class FireSensorReading:
                 "pose_covariance",
                 pose_covariance(self.pose_covariance, "fire_sensor.pose_covariance"),
             )
-        if int(self.pose_samples) < 0:
-            raise FusionInputError(f"fire_sensor.pose_samples: {self.pose_samples} < 0")
+        if (
+            isinstance(self.pose_samples, bool)
+            or not isinstance(self.pose_samples, int | np.integer)
+            or self.pose_samples < 0
+        ):
+            raise FusionInputError(
+                f"fire_sensor.pose_samples: must be an integer >= 0, got {self.pose_samples!r}"
+            )
         if self.pose_samples > 0 and self.pose_covariance is None:
             raise FusionInputError("fire_sensor.pose_samples > 0 needs a pose_covariance")
 

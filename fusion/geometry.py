@@ -130,15 +130,56 @@ def sample_poses(pose: Pose, cov: np.ndarray, n: int, rng: np.random.Generator) 
     return [pose.perturbed(d) for d in deltas]
 
 
+def range_disc_bounds(
+    positions_m: np.ndarray, max_range_m: float, z_range_m: tuple[float, float]
+) -> tuple[float, float, float, float] | None:
+    """XY box of the points within ``max_range_m`` of any position and inside a z slab.
+
+    Positions: (P, 3) world metres. None when every ball misses the slab.
+    """
+    z_lo, z_hi = z_range_m
+    z0 = positions_m[:, 2]
+    gap = np.maximum(np.maximum(z_lo - z0, z0 - z_hi), 0.0)
+    reach = max_range_m**2 - gap**2
+    ok = reach > 0.0
+    if not np.any(ok):
+        return None
+    rho = np.sqrt(reach[ok])
+    xy = positions_m[ok, :2]
+    return (
+        float((xy[:, 0] - rho).min()),
+        float((xy[:, 0] + rho).max()),
+        float((xy[:, 1] - rho).min()),
+        float((xy[:, 1] + rho).max()),
+    )
+
+
+def union_bounds(
+    a: tuple[float, float, float, float] | None, b: tuple[float, float, float, float] | None
+) -> tuple[float, float, float, float] | None:
+    """The smallest box containing two ``(x_min, x_max, y_min, y_max)`` boxes (None = empty)."""
+    if a is None or b is None:
+        return a if b is None else b
+    return min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])
+
+
 def rays_slab_bounds(
     poses: Sequence[Pose],
     dirs_sensor: np.ndarray,
     max_range_m: float,
     z_range_m: tuple[float, float],
 ) -> tuple[float, float, float, float] | None:
-    """XY bounds of ray segments ``[0, max_range]`` from each pose clipped to a z slab."""
+    """XY bounds of a field of view (a fan of rays from each pose) within a z slab and a range.
+
+    The field of view is convex, so within the slab its extent is spanned by the rays' slab
+    segments as long as every ray leaves the slab within the range. When some ray does not (it
+    is cut by the range sphere, or misses the slab: the horizon is in view), the far edge is
+    the range sphere between the rays, and the box of the range disc within the slab is added
+    (conservative; callers test cells individually).
+    """
     z_lo, z_hi = z_range_m
     pts = []
+    clipped = False
     for pose in poses:
         d = dirs_sensor @ pose.rotation.T  # world directions (M, 3)
         z0 = pose.position_m[2]
@@ -152,6 +193,7 @@ def rays_slab_bounds(
         s_out = np.where(
             dz != 0.0, np.maximum(s_a, s_b), np.where(z_lo <= z0 <= z_hi, np.inf, -np.inf)
         )
+        clipped |= bool(np.any((s_out > max_range_m) | (s_out < 0.0)))
         s0 = np.maximum(s_in, 0.0)
         s1 = np.minimum(s_out, max_range_m)
         ok = s0 <= s1
@@ -161,9 +203,13 @@ def rays_slab_bounds(
     if not pts:
         return None
     allp = np.concatenate(pts)
-    return (
+    box = (
         float(allp[:, 0].min()),
         float(allp[:, 0].max()),
         float(allp[:, 1].min()),
         float(allp[:, 1].max()),
     )
+    if clipped:
+        positions = np.array([p.position_m for p in poses])
+        box = union_bounds(box, range_disc_bounds(positions, max_range_m, z_range_m))
+    return box

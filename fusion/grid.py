@@ -282,7 +282,10 @@ class FireGrid:
         self.time_s = t
 
     def _checked_time(self, time_s: float) -> float:
-        t = float(time_s)
+        try:
+            t = float(time_s)
+        except (TypeError, ValueError) as exc:
+            raise FusionInputError(f"time_s: not a number ({time_s!r})") from exc
         if not np.isfinite(t):
             raise FusionInputError(f"time_s: non-finite time stamp {time_s!r}")
         if t < self.time_s - self.config.time_tolerance_s:
@@ -305,18 +308,19 @@ class FireGrid:
     def apply_all(
         self, readings: Iterable[Reading], rng: np.random.Generator | None = None
     ) -> list[LogOddsIncrement]:
-        """Apply readings taken at one instant: eq. (6), their log-ratios add.
+        """Apply several readings: eq. (6) for those taken at one instant, their log-ratios add.
 
-        All readings are validated and converted first; the grid then predicts once to the
-        latest time stamp and adds every increment.
+        All readings are validated and converted first, so an invalid one leaves the grid as it
+        was. They are then applied in time order, the grid predicting up to each reading's time
+        stamp before adding it (readings within the time tolerance of the clock are applied at
+        the clock's time). Returns the increments in the order of ``readings``.
         """
         readings = list(readings)
         times = [self._checked_time(r.time_s) for r in readings]
         increments = [r.increment(self.geometry, rng) for r in readings]
-        if times:
-            self.predict_to(max(max(times), self.time_s))
-        for inc in increments:
-            self._add(inc)
+        for k in sorted(range(len(readings)), key=times.__getitem__):
+            self.predict_to(max(times[k], self.time_s))
+            self._add(increments[k])
         return increments
 
     def apply_increment(self, increment: LogOddsIncrement) -> None:

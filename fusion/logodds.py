@@ -52,7 +52,10 @@ def add_clamped(logodds: np.ndarray, increment: np.ndarray, lo: float, hi: float
 
     ``logodds`` and ``increment`` have equal shapes (a window of the grid and its update).
     """
-    np.add(logodds, increment, out=logodds, casting="unsafe")
+    # A finite float64 increment beyond float32's range becomes +-inf here and is clamped
+    # next; no warning may interrupt between the two steps.
+    with np.errstate(over="ignore", invalid="ignore"):
+        np.add(logodds, increment, out=logodds, casting="unsafe")
     np.clip(logodds, lo, hi, out=logodds)
 
 

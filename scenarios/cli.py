@@ -50,7 +50,11 @@ def build_parser() -> argparse.ArgumentParser:
         "demo",
         help="the paper's mission on synthetic readings: fire-sensor sweep, alarms, IR images",
     )
-    demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
+    demo.add_argument(
+        "--out",
+        default="out/demo",
+        help="output folder for report.json, grid PNGs and grid.npz (default: out/demo)",
+    )
     demo.add_argument("--seed", type=int, default=7, help="master random seed (default: 7)")
     demo.set_defaults(func=_demo)
     bench = sub.add_parser("bench", help="benchmarks printing JSON figures")

@@ -276,3 +276,27 @@ def test_monte_carlo_samplers_agree(sampler):
     assert np.abs(np.mean(f - f_ref)) < 2e-3  # unbiased
     with pytest.raises(ValueError, match="sampler"):
         camera_fire_fraction_monte_carlo(rd, geo, xyz, flat, window, 10, rng, "sobol")
+
+
+@pytest.mark.parametrize("target", [(200.0, 0.0, 0.0), (400.0, 50.0, 0.0), (100.0, 100.0, 0.0)])
+def test_footprint_holds_every_cell_in_view_even_with_the_horizon(target):
+    """Cells in view (independent whole-grid test) are exactly the candidates; range clips."""
+    geo = GridGeometry.flat((-600.0, -600.0), 2.0, (600, 600))
+    cam = PinholeCamera.from_fov(64, 48, 60.0)
+    pos = np.array([0.0, 0.0, 30.0])
+    pose = Pose(look_at(pos, np.array(target)), pos)
+    rd = CameraReading(0.0, np.zeros((48, 64), bool), cam, pose, COV, VISUAL_CAMERA)
+    xyz = geo.cell_xyz().reshape(-1, 3)
+    uv, depth = project_points(cam, pose, xyz)
+    dist = np.linalg.norm(xyz - pos, axis=1)
+    in_view = (depth > VISUAL_CAMERA.near_m) & cam.inside(uv) & (dist < VISUAL_CAMERA.range_m)
+    window, flat, _ = camera_candidates(rd, geo)
+    rows, cols = window
+    sub = np.zeros(geo.shape, bool)
+    sub[rows, cols] = True
+    picked = np.zeros(geo.shape, bool)
+    picked[np.unravel_index(np.ravel_multi_index(np.nonzero(sub), geo.shape)[flat], geo.shape)] = (
+        True
+    )
+    assert in_view.sum() > 20000
+    np.testing.assert_array_equal(picked.ravel(), in_view)

@@ -97,3 +97,16 @@ def test_perfect_sensor_is_finite():
     for det in (True, False):
         r = fire_sensor_log_ratio(model, pts, [Pose(np.eye(3), np.zeros(3))], det)
         assert np.all(np.isfinite(r)) and np.all(np.abs(r) < 8.0)
+
+
+@pytest.mark.parametrize("aperture", [40.0, 120.0, 170.0])
+def test_wide_tilted_sensor_matches_bruteforce(aperture):
+    """Range-clipped views (the sensor tilted towards the horizon) miss no cell."""
+    geo = GridGeometry.flat((0.0, 0.0), 2.0, (100, 100))
+    model = FireSensorModel(h_aperture_deg=aperture, v_aperture_deg=aperture, max_range_m=90.0)
+    pos = np.array([100.0, 100.0, 10.0])
+    pose = Pose(look_at(pos, np.array([200.0, 60.0, 0.0])), pos)
+    fast = full(geo, fire_sensor_increment(model, geo, [pose], True, 0.0))
+    ref = fire_sensor_log_ratio_bruteforce(model, geo, [pose], True)
+    assert np.count_nonzero(ref) > 100
+    np.testing.assert_allclose(fast, ref, rtol=1e-5, atol=1e-6)

@@ -60,7 +60,7 @@ _update = st.tuples(
 )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(st.lists(_update, min_size=1, max_size=25), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
 def test_probabilities_stay_in_open_interval(updates, p_d, p_f):
     grid = small_grid(SpreadModel(rate_of_spread_mps=0.5, wind_speed_mps=3.0, slope_aware=True))
@@ -254,3 +254,32 @@ def test_geometry_rejects_bad_values():
         GridGeometry((0.0, 0.0), 1.0, np.array([[0.0, np.nan]]))
     with pytest.raises(FusionInputError, match="origin_m"):
         GridGeometry((0.0,), 1.0, np.zeros((3, 3)))
+
+
+def test_apply_all_predicts_to_each_reading_in_time_order():
+    a, b = (
+        small_grid(SpreadModel(rate_of_spread_mps=0.5)),
+        small_grid(SpreadModel(rate_of_spread_mps=0.5)),
+    )
+    early, late = reading(1.0, True), reading(50.0, True, x=20.0)
+    a.apply_all([late, early])
+    b.apply(early)
+    b.apply(late)
+    np.testing.assert_allclose(a.logodds, b.logodds, atol=1e-6)
+
+
+def test_huge_finite_increment_saturates_without_inf():
+    grid = small_grid()
+    grid.apply_increment(LogOddsIncrement(0.0, 0, 0, np.full((3, 3), 1e300)))
+    assert np.all(np.isfinite(grid.logodds))
+    assert grid.probability()[0, 0] == pytest.approx(1 - 1e-4, rel=1e-4)
+
+
+def test_non_numeric_time_and_sample_count_name_the_field():
+    grid = small_grid()
+    with pytest.raises(FusionInputError, match="time_s"):
+        grid.apply(reading("abc", True))
+    with pytest.raises(FusionInputError, match="pose_samples"):
+        FireSensorReading(
+            0.0, True, down_pose(0, 0, 10), pose_covariance=np.eye(6), pose_samples=2.5
+        )
