@@ -156,9 +156,11 @@ def test_detection_raises_fire_and_lowers_background_leaving_unseen_cells():
     diff = grid.logodds - before
     assert diff[65, 62] > 2.0  # the fire cell
     assert diff[90, 40] < -1.0  # seen background
-    _, flat, _ = camera_candidates(rd, geo)
-    assert np.count_nonzero(diff) <= flat.size
-    assert np.all(diff[:15, :] == 0.0)  # behind/below the camera's view: bit-identical
+    xyz = geo.cell_xyz().reshape(-1, 3)
+    uv, depth = project_points(CAM, pose, xyz)
+    in_view = ((depth > IR_CAMERA.near_m) & CAM.inside(uv)).reshape(geo.shape)
+    assert np.all(diff[~in_view] == 0.0)  # every cell out of view is bit-identical
+    assert np.count_nonzero(diff[in_view]) >= 0.99 * in_view.sum()  # and those in view move
 
 
 def test_perfect_detector_is_finite():
