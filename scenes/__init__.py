@@ -1,7 +1,23 @@
 """firebench.scenes: the simulated world (terrain, fires, distractors, helicopters, ground truth).
 
-Built with ``mujoco.MjSpec``; see the project README for the layer's role. Its contents arrive
-with the scenes issue; until then the package holds no public names.
+Built with ``mujoco.MjSpec``, one builder per entity. So far: terrain from DEMs
+(:mod:`scenes.terrain`).
 """
 
-__all__: list[str] = []
+from scenes.terrain import (
+    Terrain,
+    TerrainError,
+    add_heightfield,
+    fractal_terrain,
+    jacksboro_terrain,
+    load_dem,
+)
+
+__all__ = [
+    "Terrain",
+    "TerrainError",
+    "add_heightfield",
+    "fractal_terrain",
+    "jacksboro_terrain",
+    "load_dem",
+]
