@@ -5,13 +5,18 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.firebench-installed
 OUT ?= out
-SEED ?= 7
+SCENARIO ?= paper_field_test
 SYSTEM_PACKAGES := libegl1 libgl1 libgl1-mesa-dri libosmesa6
 
-.PHONY: run test bench install system-deps
+.PHONY: run demo test bench install system-deps
 
+# The main job: the default scenario (the paper's field experiment) end to end; writes
+# $(OUT)/$(SCENARIO)/metrics.json and report.html; fails when its expected bounds are not met.
 run: $(STAMP)
-	$(VENV)/bin/firebench demo --out $(OUT)/demo --seed $(SEED)
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/firebench run $(SCENARIO) --out $(OUT)/$(SCENARIO)
+
+demo: $(STAMP)
+	$(VENV)/bin/firebench demo --out $(OUT)/demo
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

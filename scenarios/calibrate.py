@@ -26,9 +26,22 @@ Whether fire *is* in view is ground truth, not the intention: for a camera, at l
 of the true segmentation shows flame or embers; for the UV sensor, the ray cast reached a
 flame (a fire contribution with a visible fraction above 0).
 
-The IR threshold is trained (:func:`sensors.segmentation.select_ir_threshold`) on the views of
-the first ``ir_training_share`` of the worlds at ``ir_target_pixel_fpr`` and evaluated on the
-other worlds (other fires, distractors, terrain and camera fixed pattern: out of sample).
+The IR threshold is trained (:func:`sensors.segmentation.select_ir_frame_threshold`) on IR
+views of ``ir_training_worlds`` separate training fields (same recipe, other seeds:
+``ir_training_views`` views in all) at the frame false-alarm rate ``ir_target_frame_fpr``, and
+evaluated on every reference world (other fires, distractors, terrain and camera fixed
+pattern: out of sample). Training on fields of their own keeps the whole reference set for
+the measurement and lets the training see several fields' hot ground: trained on one field,
+the 10 % quantile of its fire-free frames measured 19.8 % on the two others (seed 0), because
+how hot a field's hottest roofs and rocks get varies from field to field (absorptance,
+slopes facing the sun). Decision (and why): the target is frame-level and set to
+the paper's IR operating point (Table 1: P_F = 10 %), because Table 1 is stated per frame and an
+IR false alarm in these worlds is one frame with a sun-heated roof, rock or asphalt pad a little
+hotter than the threshold. A pixel-level target (the previous default, 2.5e-4) made the frame
+rate hinge on how many pixels the hottest few distractors of the training world covered: one
+seed landed at 0 %, others at 16-19 %, with nothing in between. What the held-out worlds then
+measure is whether the trained operating point generalises (P_F) and what detection it leaves
+(P_D), neither of which is fixed by the training.
 Pixel-level figures leave out the 2 px mixed-pixel halo around true fire pixels (blur and
 blooming make them neither fire nor background); the range of a frame with fire in view is
 the depth of its nearest fire pixel. Visual frames are segmented with a flicker buffer filled by
@@ -64,7 +77,12 @@ from scenes import (
 from scenes.landcover import SURFACES, LandCoverClass
 from sensors.calibration import Calibration, OutcomeTally, save_calibration
 from sensors.infrared import InfraredCamera, InfraredCameraModel, supersampled_intrinsics
-from sensors.segmentation import FlickerBuffer, segment_ir, segment_visual, select_ir_threshold
+from sensors.segmentation import (
+    FlickerBuffer,
+    segment_ir,
+    segment_visual,
+    select_ir_frame_threshold,
+)
 from sensors.uv import UVDetector, UVDetectorModel
 from sensors.visual import DEFAULT_VISUAL, VisualCamera
 
@@ -101,8 +119,9 @@ class ReferenceSet:
     clutter_target_share: float = 0.5
     clear_radius_m: float = 70.0
     uv_clear_radius_m: float = 40.0
-    ir_training_share: float = 0.3
-    ir_target_pixel_fpr: float = 2.5e-4
+    ir_training_worlds: int = 6
+    ir_training_views: int = 450
+    ir_target_frame_fpr: float = 0.10
     ir_supersample: int = 2
     visual_frames: int = 10
     visual_rate_hz: float = 10.0
@@ -227,6 +246,38 @@ def _camera_view(world: World, ref: ReferenceSet, rng: np.random.Generator) -> n
     return target
 
 
+def _ir_training_frames(
+    ref: ReferenceSet,
+    seed: int,
+    ir_model: InfraredCameraModel,
+    streams: list[np.random.Generator],
+    say: Callable[[str], None],
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """IR frames (counts, truth mask) of the training fields: the reference recipe, other seeds."""
+    r_views, r_ir = streams
+    frames: list[tuple[np.ndarray, np.ndarray]] = []
+    n_worlds = max(1, ref.ir_training_worlds)
+    for w in range(n_worlds):
+        world_seed = seed * 1000 + 500 + w  # disjoint from the reference worlds' seeds
+        world = build_world(
+            reference_world_config(ref, world_seed), np.random.default_rng(world_seed)
+        )
+        _park(world, "marvin")
+        k_ir = CameraIntrinsics.from_hfov(45.0, *ref.ir_px)
+        ir_cam = InfraredCamera(ir_model, k_ir, r_ir.spawn(1)[0], ref.ir_supersample)
+        k = ir_cam.render_intrinsics
+        with SceneRenderer(world.model, k.width_px, k.height_px) as renderer:
+            done = 0
+            while done < math.ceil(ref.ir_training_views / n_worlds):
+                if _camera_view(world, ref, r_views) is None:
+                    continue
+                done += 1
+                img = ir_cam.capture(world, renderer, "heliv", "ir")
+                frames.append((img.counts, img.temperature_k >= _BURNING_K))
+        say(f"IR training field {w + 1}/{n_worlds}: {done} views")
+    return frames
+
+
 @dataclass
 class CalibrationRun:
     """What a calibration measured, with its reference set and timings."""
@@ -247,8 +298,8 @@ def run_calibration(
     ref = ref or ReferenceSet()
     t_start = time.perf_counter()
     say = progress or (lambda _msg: None)
-    streams = np.random.default_rng(seed).spawn(5)
-    r_views, r_uv, r_ir, r_vis, r_uv_views = streams  # UV and camera views drawn apart
+    streams = np.random.default_rng(seed).spawn(7)
+    r_views, r_uv, r_ir, r_vis, r_uv_views = streams[:5]  # UV and camera views drawn apart
     ir_frames: list[tuple[np.ndarray, np.ndarray, float]] = []  # counts, truth mask, range
     vis = OutcomeTally()
     uv = OutcomeTally()
@@ -257,7 +308,6 @@ def run_calibration(
     # which a real tube (integrating the whole field of view) never does (sensors.uv)
     uv_model = UVDetectorModel(flame_sampling="aimed")
     ir_model = InfraredCameraModel()
-    ir_world: list[int] = []  # which world each IR frame came from (the train/test split)
     for w in range(ref.worlds):
         config = reference_world_config(ref, seed * 1000 + w)
         # UV readings and camera views each get their own copy of the world, so neither's
@@ -320,26 +370,22 @@ def run_calibration(
                 if truth_vis.any():
                     rng_m = float(np.min(frame.depth_m[truth_vis]))
                 ir_frames.append((img.counts, truth_ir, rng_m))
-                ir_world.append(w)
                 vis.add_frame(bool(truth_vis.any()), bool(seg.any()), rng_m)
                 keep = ~_halo(truth_vis)
                 vis.add_pixels(seg[keep], truth_vis[keep])
             say(f"world {w + 1}: {done} camera views")
-    # IR: train the threshold on the first world(s), evaluate on the others (out of sample:
-    # other fires, distractors, terrain and camera fixed pattern)
-    n_train_worlds = max(1, min(ref.worlds - 1, round(ref.ir_training_share * ref.worlds)))
-    train = [f for f, w in zip(ir_frames, ir_world, strict=True) if w < n_train_worlds]
-    test = [f for f, w in zip(ir_frames, ir_world, strict=True) if w >= n_train_worlds] or train
+    # IR: train the threshold on fields of its own, evaluate on the reference worlds (out of
+    # sample: other fires, distractors, terrain and camera fixed pattern)
+    train = _ir_training_frames(ref, seed, ir_model, streams[5:], say)
+    test = ir_frames
     n_train = len(train)
-    if any(m.any() for _, m, _ in train):
-        # the mixed-pixel halo is neither fire nor background: leave it out of the training
-        keep = [~_halo(m) for _, m, _ in train]
-        threshold: int | None = select_ir_threshold(
-            [c[k][None, :] for (c, _, _), k in zip(train, keep, strict=True)],
-            [m[k][None, :] for (_, m, _), k in zip(train, keep, strict=True)],
-            ref.ir_target_pixel_fpr,
+    n_train_worlds = ref.ir_training_worlds
+    in_view = [bool(m.any()) for _, m in train]
+    if any(in_view) and not all(in_view):
+        threshold: int | None = select_ir_frame_threshold(
+            [c for c, _ in train], in_view, ref.ir_target_frame_fpr
         )
-    else:  # no fire in the training views (a tiny run): Otsu's fallback, as in the field
+    else:  # a tiny run without both kinds of training frame: Otsu's fallback, as in the field
         threshold = None
     ir = OutcomeTally()
     for counts, truth_ir, rng_m in test:

@@ -24,7 +24,121 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
-_BENCH_TARGETS = ("fusion", "scenes", "sensors")
+_BENCH_TARGETS = ("fusion", "scenes", "sensors", "scenario")
+
+
+def _progress(quiet: bool):
+    """A one-line progress bar on stderr (None when quiet)."""
+    if quiet:
+        return None
+
+    last = [-1]
+
+    def show(t: float, total: float) -> None:
+        n = int(30 * min(t / total, 1.0))
+        if n == last[0]:
+            return
+        last[0] = n
+        print(
+            f"\r[{'#' * n}{'.' * (30 - n)}] {t:6.0f} s simulated (of at most {total:.0f} s)",
+            end="",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return show
+
+
+def _run(args: argparse.Namespace) -> int:
+    from scenarios.plugins import PluginError
+    from scenarios.runner import prepare, run_scenario
+    from scenarios.spec import ScenarioError
+
+    try:
+        s = prepare(args.scenario, seed=args.seed, quick=args.quick)
+        out = Path(args.out or f"out/{s.name}")
+        metrics, failures = run_scenario(
+            s,
+            out,
+            segmenter=args.segmenter,
+            fuser=args.fuser,
+            dataset=args.dataset,
+            progress=_progress(args.quiet),
+        )
+    except (ScenarioError, PluginError) as exc:
+        print(f"firebench run: {exc}", file=sys.stderr)
+        return 2
+    if not args.quiet:
+        print("", file=sys.stderr)
+    d = metrics["detection"]
+    print(
+        f"wrote {out}/metrics.json and {out}/report.html "
+        f"({metrics['sim_time_s']:.0f} s simulated in {metrics['wall_time_s']:.0f} s, "
+        f"real-time factor {metrics['real_time_factor']:.1f})"
+    )
+    print(
+        f"alarms raised {metrics['alarms_raised']}, false {d['false_alarms_raised']} "
+        f"(discarded {d['false_alarms_discarded']}), missed fires {d['missed_fires']}, "
+        f"final error {d['final_error_m']} m"
+    )
+    if failures:
+        print("expected bounds NOT met:", file=sys.stderr)
+        for f in failures:
+            print(f"  {f}", file=sys.stderr)
+        return 1
+    print("all expected bounds met")
+    return 0
+
+
+def _list(args: argparse.Namespace) -> int:
+    from scenarios.runner import bundled
+    from scenarios.spec import load_scenario
+
+    for name, path in bundled().items():
+        s = load_scenario(path)
+        first = s.description.strip().split(". ")[0]
+        print(f"{name:24} {first}")
+    return 0
+
+
+def _regress(args: argparse.Namespace) -> int:
+    from scenarios.mission import write_json
+    from scenarios.runner import bundled, compare, golden_path, prepare, run_scenario
+    from scenarios.spec import ScenarioError
+
+    names = args.scenarios or list(bundled())
+    bad = 0
+    for name in names:
+        try:
+            s = prepare(name, quick=not args.full)
+            metrics, _ = run_scenario(s, None, segmenter=args.segmenter, fuser=args.fuser)
+        except ScenarioError as exc:
+            print(f"firebench regress: {exc}", file=sys.stderr)
+            return 2
+        path = golden_path(s.name)
+        if args.update:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_json(path, metrics)
+            print(f"{s.name}: golden metrics written to {path}")
+            continue
+        if not path.is_file():
+            print(f"{s.name}: no golden metrics at {path} (run with --update)", file=sys.stderr)
+            bad += 1
+            continue
+        rows = compare(json.loads(path.read_text()), metrics)
+        print(f"\n{s.name}")
+        print(f"  {'metric':36} {'old':>12} {'new':>12} {'tolerance':>10}")
+        for r in rows:
+            mark = "" if r["ok"] else "  <-- FAIL"
+            print(
+                f"  {r['metric']:36} {r['old']!s:>12.12} {r['new']!s:>12.12} "
+                f"{r['tolerance']:>10g}{mark}"
+            )
+        bad += sum(not r["ok"] for r in rows)
+    if bad:
+        print(f"\n{bad} metric(s) outside tolerance", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -47,10 +161,25 @@ def _bench(args: argparse.Namespace) -> int:
             from scenarios.bench_scenes import run_bench as run_scenes
 
             result = run_scenes(repeats=args.repeats, step_seconds=args.step_seconds)
-        else:
+        elif args.target == "sensors":
             from scenarios.bench_sensors import run_bench as run_sensors
 
             result = run_sensors(repeats=args.repeats)
+        else:
+            from scenarios.runner import prepare, run_scenario
+
+            metrics, _ = run_scenario(prepare(args.scenario), None)
+            t = metrics["timings_s"]
+            total = sum(t.values())
+            result = {
+                "scenario": metrics["scenario"],
+                "sim_time_s": metrics["sim_time_s"],
+                "wall_time_s": metrics["wall_time_s"],
+                "real_time_factor": metrics["real_time_factor"],
+                "bar_real_time_factor": 5.0,
+                "time_share": {k: round(v / total, 3) for k, v in t.items()},
+                "timings_s": t,
+            }
     text = json.dumps(result, indent=2)
     print(text)
     if args.json:
@@ -65,7 +194,14 @@ def _calibrate(args: argparse.Namespace) -> int:
 
     ref = ReferenceSet()
     if args.quick:
-        ref = replace(ref, worlds=1, camera_views=12, uv_readings=40)
+        ref = replace(
+            ref,
+            worlds=1,
+            camera_views=12,
+            uv_readings=40,
+            ir_training_worlds=1,
+            ir_training_views=12,
+        )
     if args.views is not None:
         ref = replace(ref, camera_views=args.views, uv_readings=2 * args.views)
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
@@ -121,7 +257,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "target",
         help="what to benchmark: fusion (the grid's hot paths), scenes (world build, "
-        "rendering, physics) or sensors (per-frame cost of each sensor chain)",
+        "rendering, physics), sensors (per-frame cost of each sensor chain) or scenario "
+        "(real-time factor of a whole mission and where its time goes)",
+    )
+    bench.add_argument(
+        "--scenario",
+        default="paper_field_test",
+        help="scenario: the scenario timed (default: %(default)s, at its default settings)",
     )
     bench.add_argument("--json", metavar="PATH", help="also write the JSON to PATH")
     bench.add_argument("--repeats", type=int, default=30, help="timed repetitions (default: 30)")
@@ -143,6 +285,36 @@ def build_parser() -> argparse.ArgumentParser:
         help="scenes: simulated seconds timed for step_rate_hz (default: 20)",
     )
     bench.set_defaults(func=_bench)
+    run = sub.add_parser(
+        "run",
+        help="fly a scenario end to end; write metrics.json and report.html; exit 1 when its "
+        "expected bounds are not met",
+    )
+    run.add_argument("scenario", help="a bundled scenario's name (firebench list) or a YAML file")
+    run.add_argument("--out", help="output folder (default: out/<scenario name>)")
+    run.add_argument("--seed", type=int, help="master seed (default: the scenario's)")
+    run.add_argument("--quick", action="store_true", help="apply the scenario's quick overrides")
+    run.add_argument("--segmenter", metavar="MODULE:NAME", help="segmenter import path")
+    run.add_argument("--fuser", metavar="MODULE:NAME", help="fuser import path")
+    run.add_argument(
+        "--dataset",
+        action="store_true",
+        help="also export every camera frame with its ground-truth mask, depth and poses",
+    )
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_run)
+    lst = sub.add_parser("list", help="the bundled scenarios")
+    lst.set_defaults(func=_list)
+    reg = sub.add_parser(
+        "regress",
+        help="rerun scenarios (quick mode) and compare their metrics with the golden ones",
+    )
+    reg.add_argument("scenarios", nargs="*", help="names (default: every bundled scenario)")
+    reg.add_argument("--full", action="store_true", help="full runs instead of quick mode")
+    reg.add_argument("--update", action="store_true", help="write the golden metrics instead")
+    reg.add_argument("--segmenter", metavar="MODULE:NAME", help="segmenter under test")
+    reg.add_argument("--fuser", metavar="MODULE:NAME", help="fuser under test")
+    reg.set_defaults(func=_regress)
     return parser
 
 

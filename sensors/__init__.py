@@ -32,9 +32,11 @@ from sensors.infrared import (
 from sensors.segmentation import (
     FlickerBuffer,
     fire_colour_mask,
+    ir_frame_score,
     otsu_threshold,
     segment_ir,
     segment_visual,
+    select_ir_frame_threshold,
     select_ir_threshold,
 )
 from sensors.uv import UVDetector, UVDetectorModel, UVReading
@@ -56,12 +58,14 @@ __all__ = [
     "VisualCamera",
     "VisualCameraModel",
     "fire_colour_mask",
+    "ir_frame_score",
     "load_calibration",
     "otsu_threshold",
     "planck_band_radiance_w_m2_sr",
     "save_calibration",
     "segment_ir",
     "segment_visual",
+    "select_ir_frame_threshold",
     "select_ir_threshold",
     "supersampled_intrinsics",
     "wilson_interval",

@@ -10,7 +10,8 @@ camera's size, ``True`` where a pixel is classified as fire.
   segmentation, Martinez-de-Dios and Ollero 2004, also selects its threshold by training):
   an ROC sweep over every threshold (:func:`ir_threshold_roc`, from histograms of the fire
   and non-fire pixels' counts) picks the one with the highest pixel detection rate whose
-  pixel false-positive rate is at most the target.
+  pixel false-positive rate is at most the target. :func:`select_ir_frame_threshold` does the
+  same at frame level (the level Table 1 states), on each frame's :func:`ir_frame_score`.
 * :func:`otsu_threshold` is the untrained fallback: Otsu's (1979) between-class-variance
   maximisation on the full 14-bit histogram (OpenCV's Otsu only takes 8-bit images, which
   would quantise the counts 64-fold).
@@ -293,6 +294,106 @@ def select_ir_threshold(
     target = _check_real("target_fpr", target_fpr, 0.0, 1.0, open_lo=True, open_hi=True)
     roc = ir_threshold_roc(frames_counts, masks)
     return int(np.argmax(roc.p_f <= target))  # first feasible t; t = 16384 always is
+
+
+def ir_frame_score(
+    counts: np.ndarray, *, min_area_px: int = 3, open_px: int = 0, close_px: int = 1
+) -> int:
+    """The highest threshold at which :func:`segment_ir` still finds fire in a frame.
+
+    The frame decision "the segmentation is not empty" is monotone in the threshold: a higher
+    threshold gives a subset of the pixels, opening and closing are increasing operators, and
+    every component of a subset lies inside a component of the superset, so a component of
+    ``min_area_px`` or more survives at ``t`` only if it does at every ``t' < t``. The score is
+    therefore found by bisection over the 14-bit levels (at most 15 segmentations), and the
+    frame is declared fire at threshold ``t`` exactly when ``t <= score``.
+
+    Args:
+        counts: (H, W) uint16 14-bit counts.
+        min_area_px: smallest component kept, pixels (as :func:`segment_ir`).
+        open_px: opening radius, pixels (as :func:`segment_ir`).
+        close_px: closing radius, pixels (as :func:`segment_ir`).
+
+    Returns:
+        The score, ``0 .. 16383`` (at threshold 0 every pixel is fire, so the score is at least
+        0 whenever the image holds ``min_area_px`` pixels; -1 when it cannot hold a component
+        of that size).
+
+    Raises:
+        SensorError: on a bad image or parameter.
+    """
+    counts = _check_counts("counts", counts)
+    min_area_px = _check_int("min_area_px", min_area_px, 1)
+    open_px = _check_int("open_px", open_px, 0)
+    close_px = _check_int("close_px", close_px, 0)
+    lo, hi = 0, int(counts.max())  # fires at lo (all pixels); hi + 1 has no pixel at all
+    if not _clean(counts >= lo, open_px, close_px, min_area_px).any():
+        return -1
+    while lo < hi:  # invariant: fires at lo, and nothing above hi can fire
+        mid = (lo + hi + 1) // 2
+        if _clean(counts >= mid, open_px, close_px, min_area_px).any():
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+def select_ir_frame_threshold(
+    frames_counts: Sequence[np.ndarray],
+    fire_in_view: Sequence[bool],
+    target_frame_fpr: float,
+    **clean: int,
+) -> int:
+    """The count threshold with the highest frame detection rate at a target frame false-alarm rate.
+
+    Neyman-Pearson at the level the paper's Table 1 is stated at (a frame is a detection when
+    its segmentation is not empty): with each frame's :func:`ir_frame_score` ``s``, the frame
+    false-alarm rate at threshold ``t`` is the share of fire-free frames with ``s >= t`` and the
+    detection rate the share of frames with fire in view with ``s >= t``; both fall as ``t``
+    rises, so the best threshold is the lowest one whose false-alarm rate is at most the
+    target. Unlike the pixel-level :func:`select_ir_threshold`, this trains the operating point
+    that the fuser's frame-level likelihoods use, and it does not depend on how many pixels a
+    hot roof covers.
+
+    Args:
+        frames_counts: N (H, W) uint16 training frames of 14-bit counts.
+        fire_in_view: N bools, True where the frame has fire in view (ground truth).
+        target_frame_fpr: the largest acceptable frame false-alarm rate, in (0, 1).
+        **clean: ``min_area_px``, ``open_px``, ``close_px`` of :func:`segment_ir`.
+
+    Returns:
+        The threshold ``t`` (``0 .. 16384``): a pixel is fire when ``counts >= t``.
+
+    Raises:
+        SensorError: on empty or mismatched lists, no fire-free frame, a bad frame, or a
+            target outside (0, 1).
+    """
+    target = _check_real("target_frame_fpr", target_frame_fpr, 0.0, 1.0, open_lo=True, open_hi=True)
+    if isinstance(frames_counts, np.ndarray):
+        raise SensorError("frames_counts: need a list of frames, not a single array")
+    frames_counts, fire_in_view = list(frames_counts), [bool(f) for f in fire_in_view]
+    if not frames_counts:
+        raise SensorError("frames_counts: need at least one training frame, got none")
+    if len(fire_in_view) != len(frames_counts):
+        raise SensorError(
+            f"fire_in_view: need one per frame ({len(frames_counts)} frames), "
+            f"got {len(fire_in_view)}"
+        )
+    if all(fire_in_view):
+        raise SensorError("fire_in_view: the training frames need at least one fire-free frame")
+    scores = np.array(
+        [
+            ir_frame_score(_check_counts(f"frames_counts[{i}]", c), **clean)
+            for i, c in enumerate(frames_counts)
+        ]
+    )
+    quiet = np.sort(scores[~np.asarray(fire_in_view)])
+    # p_f(t) = #(quiet >= t) / n <= target  <=>  at most k = floor(target n) quiet scores are
+    # >= t  <=>  t > the (k+1)-th highest quiet score; the lowest such t is that score + 1
+    k = math.floor(target * quiet.size + 1e-9)
+    if k >= quiet.size:
+        return 0
+    return int(quiet[quiet.size - 1 - k]) + 1
 
 
 # ------------------------------------------------------------------------ IR: Otsu

@@ -32,12 +32,14 @@ from sensors.segmentation import (
     chen_fire_mask,
     clean_mask,
     fire_colour_mask,
+    ir_frame_score,
     ir_threshold_roc,
     otsu_split,
     otsu_threshold,
     rgb_to_ycbcr,
     segment_ir,
     segment_visual,
+    select_ir_frame_threshold,
     select_ir_threshold,
 )
 
@@ -161,6 +163,88 @@ def test_threshold_selection_rejects_bad_training_data():
     for args, name in cases:
         with pytest.raises(SensorError, match=name.replace("[", r"\[")):
             select_ir_threshold(*args)
+
+
+def _brute_frame_score(counts, **clean):
+    """The highest threshold whose segmentation is not empty, by a sweep over every level."""
+    fired = [u for u in range(int(counts.max()) + 2) if segment_ir(counts, u, **clean).any()]
+    return max(fired, default=-1)
+
+
+def test_frame_score_is_the_highest_firing_threshold_by_brute_force():
+    """Bisection against a sweep of every level, for noise frames with and without hot blobs.
+
+    A single hot pixel does not survive ``min_area_px = 3`` (and the closing cannot grow it),
+    so a lone hot pixel must not set the score; a 2x2 blob must.
+    """
+    rng = np.random.default_rng(7)
+    for trial in range(6):
+        counts = np.clip(rng.normal(200, 10, (18, 22)), 0, None).astype(np.uint16)
+        if trial % 2:
+            counts[5:7, 8:10] = 400 + 30 * trial  # a 4-pixel blob
+        counts[12, 3] = 900  # a lone hot pixel
+        for clean in ({}, {"min_area_px": 1}, {"min_area_px": 5, "close_px": 0}):
+            assert ir_frame_score(counts, **clean) == _brute_frame_score(counts, **clean)
+        if trial % 2:
+            assert ir_frame_score(counts) == 400 + 30 * trial
+        assert ir_frame_score(counts, min_area_px=1) == 900
+    tiny = np.full((1, 2), 50, np.uint16)  # cannot hold a 3-pixel component
+    assert ir_frame_score(tiny) == -1
+    with pytest.raises(SensorError, match="min_area_px"):
+        ir_frame_score(counts, min_area_px=0)
+
+
+def test_frame_threshold_is_the_lowest_meeting_the_frame_target_and_generalises():
+    """Frames of noise, each with a 'hot roof' of a random temperature (counts); fire frames
+    add a far hotter blob. At target ``a`` the selected threshold leaves at most ``floor(a n)``
+    quiet training frames firing and one count lower admits more (the Neyman-Pearson optimum);
+    on held-out frames from the same law the frame false-alarm rate lies within the 99.9 %
+    binomial band of the target widened by the training quantile's own error, and every fire
+    frame is still detected.
+    """
+    rng = np.random.default_rng(3)
+
+    def frames(n):
+        out, fire = [], []
+        for i in range(n):
+            c = np.clip(rng.normal(3000, 15, (24, 32)), 0, None).astype(np.uint16)
+            c[4:7, 4:8] = int(rng.normal(3400, 60))  # sun-heated roof
+            if i % 3 == 0:
+                c[15:18, 20:23] = 5000  # fire
+            out.append(c)
+            fire.append(i % 3 == 0)
+        return out, fire
+
+    train, train_fire = frames(300)
+    test, test_fire = frames(600)
+    scores = np.array([ir_frame_score(c) for c in train])
+    quiet = scores[~np.array(train_fire)]
+    for alpha in (0.05, 0.10, 0.25):
+        t = select_ir_frame_threshold(train, train_fire, alpha)
+        assert np.sum(quiet >= t) <= math.floor(alpha * quiet.size) < np.sum(quiet >= t - 1)
+        fired = np.array([segment_ir(c, t).any() for c in test])
+        q = ~np.array(test_fire)
+        fpr = float(fired[q].mean())
+        tol = _Z999 * math.sqrt(alpha * (1 - alpha)) * (q.sum() ** -0.5 + quiet.size**-0.5)
+        assert abs(fpr - alpha) <= tol, (alpha, fpr, tol)
+        assert fired[~q].all()
+
+
+def test_frame_threshold_rejects_bad_training_data():
+    rng = np.random.default_rng(0)
+    frames, _ = _ir_frames(rng, 2)
+    cases = [
+        (([], [], 0.1), "frames_counts"),
+        ((frames, [True], 0.1), "fire_in_view"),
+        ((frames, [True, True], 0.1), "fire-free"),
+        ((frames, [True, False], 0.0), "target_frame_fpr"),
+        ((frames, [True, False], 1.0), "target_frame_fpr"),
+        ((frames[0], [True], 0.1), "frames_counts"),
+        (([frames[0].astype(np.int32), frames[1]], [True, False], 0.1), r"frames_counts\[0\]"),
+    ]
+    for args, name in cases:
+        with pytest.raises(SensorError, match=name):
+            select_ir_frame_threshold(*args)
 
 
 # ------------------------------------------------------------------------ IR: Otsu

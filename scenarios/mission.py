@@ -1,0 +1,777 @@
+"""The paper's mission end to end: search, alarm, dispatch, confirm or discard, monitor.
+
+:func:`run_mission` builds the scenario's MuJoCo world (:func:`build_scenario_world`), flies
+the searcher's lawnmower sweep with its UV fire sensor (section 3.2 of the paper) and sends every
+reading over the simulated network to one central fuser (the grid of section 3, or a plugin:
+:mod:`scenarios.plugins`). Every ``alarm_period_s`` the fuser's high-probability regions become
+alarms (section 3.4). The confirmer is dispatched to each raised alarm, orbits it with its
+gimbal on the alarm and takes IR (and visual) frames at its cameras' rates; each frame is
+segmented (the fuser sees only the binary image and the *estimated* pose with its covariance)
+and the alarm is confirmed or discarded by the grid; a confirmed fire goes on being monitored.
+
+Time advances in ticks of ``_TICK_S``; the physics steps at the world's timestep in between,
+vehicles fly their real trajectories under their controllers, and each sensor fires on its own
+schedule. The network (:class:`Network`) delays each message by ``latency + jitter N(0, 1)``
+(never below zero) and loses it with probability ``loss``; the fuser takes the messages in
+time-stamp order once the reorder window ``latency + 3 jitter`` has passed, so a late message
+is applied late, and a lost one is simply never applied (the grid is never corrupted: a
+message is a whole reading or nothing).
+
+What is recorded (:class:`MissionLog`) is everything :mod:`scenarios.scoring` scores and
+:mod:`scenarios.report` draws: the readings with their ground truth (for the per-sensor P_D and
+P_F of the run), alarm status changes, the true fire centres at every evaluation, flight paths,
+grid snapshots and sample frames. Randomness flows from the scenario's seed only: the same
+scenario and seed give the same metrics.
+
+Decisions (and why):
+
+* The fuser gets no rendered depth: a real IR camera has none. The grid's camera likelihood
+  then sees cells hidden behind hills as visible; the bundled hilly scenario views its alarms
+  from above (depression 40 deg or more) so that this matters little.
+* The IR segmentation threshold comes from the calibration: the scenario's
+  ``fuser.calibration`` when given, else the committed reference calibration
+  (``scenarios/data/calibration.json``, written by ``firebench calibrate``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import heapq
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fusion import CameraReading, FireSensorReading, GridGeometry, PinholeCamera, Pose
+from scenarios.plugins import Fuser, GridFuser, Segmenter, ThresholdSegmenter, load_plugin
+from scenarios.sensor_models import fusion_models
+from scenarios.spec import Scenario, ScenarioError, resolve
+from scenes import (
+    CameraIntrinsics,
+    ClutterConfig,
+    DistractorConfig,
+    FireConfig,
+    PayloadConfig,
+    SceneRenderer,
+    SensorMount,
+    SunConfig,
+    VehicleConfig,
+    WorldConfig,
+    build_world,
+    chain,
+    fractal_terrain,
+    generate_ground,
+    lawnmower,
+    orbit,
+    waypoint_trajectory,
+)
+from scenes.navigation import HELIV_NAV, MARVIN_NAV, NavigationErrorModel
+from scenes.terrain import Terrain, jacksboro_terrain, load_dem
+from sensors.calibration import load_calibration
+from sensors.infrared import InfraredCamera, InfraredCameraModel, supersampled_intrinsics
+from sensors.uv import UVDetector, UVDetectorModel
+from sensors.visual import DEFAULT_VISUAL, VisualCamera
+
+_TICK_S = 0.1
+_BURNING_K = 550.0  # an IR pixel whose hottest kinetic temperature reaches this sees flame
+REFERENCE_CALIBRATION = Path(__file__).parent / "data" / "calibration.json"
+_SNAPSHOT_FRAMES = 6  # sample sensor frames kept for the report
+# The cameras take frames once the confirmer is within this factor of the orbit's slant range:
+# on the orbit, not on the long oblique approach, where a flame's height parallax (1-2 m of
+# flame seen at 20 deg of depression lands 3-5 m behind its base on the ground) and the
+# attitude bias at 130 m put the segmented blob off the cells the fuser expects (measured on
+# paper_field_test: the first approach frames pulled the true alarm under the threshold).
+_VIEW_RANGE_FACTOR = 1.15
+
+
+# ----------------------------------------------------------------------------- the world
+
+
+def scenario_terrain(s: Scenario) -> Terrain:
+    """The scenario's DEM, its samples on ``0, res, ..., size`` metres (cell centres)."""
+    t = s.world.terrain
+    n = round(t.size_m / t.resolution_m) + 1
+    origin = (-t.resolution_m / 2.0, -t.resolution_m / 2.0)
+    if t.source == "fractal":
+        rng = np.random.default_rng([s.seed, 1])
+        return fractal_terrain((n, n), t.resolution_m, t.relief_m, t.roughness, rng, origin)
+    if t.source == "jacksboro":
+        full = jacksboro_terrain(t.resolution_m)
+        c0 = round(t.window_origin_m[0] / t.resolution_m)
+        r0 = round(t.window_origin_m[1] / t.resolution_m)
+        z = full.elevation_m[r0 : r0 + n, c0 : c0 + n]
+        if z.shape != (n, n):
+            raise ScenarioError(
+                f"{s.source}: world.terrain.window_origin_m: {list(t.window_origin_m)} + "
+                f"{t.size_m} m leaves the Jacksboro DEM "
+                f"({full.elevation_m.shape[1] * t.resolution_m:.0f}"
+                f" x {full.elevation_m.shape[0] * t.resolution_m:.0f} m at {t.resolution_m} m)"
+            )
+        return Terrain(z - z.min(), t.resolution_m, origin)
+    dem = load_dem(resolve(s, t.path), resolution_m=t.resolution_m, origin_m=origin)
+    if dem.elevation_m.shape[0] < n or dem.elevation_m.shape[1] < n:
+        raise ScenarioError(
+            f"{s.source}: world.terrain.path: {dem.elevation_m.shape} samples do not cover "
+            f"{t.size_m} m at {t.resolution_m} m ({n} x {n})"
+        )
+    return Terrain(dem.elevation_m[:n, :n], t.resolution_m, origin)
+
+
+def _navigation(kind: str, scale: float) -> NavigationErrorModel:
+    base = MARVIN_NAV if kind == "marvin" else HELIV_NAV
+    return dataclasses.replace(
+        base,
+        gps_noise_sigma_m=tuple(scale * v for v in base.gps_noise_sigma_m),
+        gps_bias_sigma_m=tuple(scale * v for v in base.gps_bias_sigma_m),
+        attitude_noise_sigma_rad=tuple(scale * v for v in base.attitude_noise_sigma_rad),
+        attitude_bias_sigma_rad=tuple(scale * v for v in base.attitude_bias_sigma_rad),
+    )
+
+
+def scenario_world_config(s: Scenario, terrain: Terrain) -> WorldConfig:
+    """The :class:`scenes.WorldConfig` of a scenario on its terrain (land cover from the seed)."""
+    terrain, land_cover = generate_ground(terrain, np.random.default_rng([s.seed, 2]))
+    w = s.world
+    vehicles = []
+    offscreen = [640, 480]
+    for v in s.fleet:
+        z0 = float(terrain.elevation_at(np.array([v.start_m[:2]]))[0]) + v.start_m[2]
+        if v.kind == "marvin":
+            uv = v.sensors.uv
+            payload = PayloadConfig(
+                uv_mount=SensorMount(uv.h_aperture_deg, uv.v_aperture_deg, uv.max_range_m)
+            )
+        else:
+            ir, vis = v.sensors.ir, v.sensors.visual
+            kw: dict[str, Any] = {}
+            if ir is not None:
+                k = CameraIntrinsics.from_hfov(ir.hfov_deg, ir.width_px, ir.height_px)
+                kr = supersampled_intrinsics(k, ir.supersample)
+                kw["ir"] = kr
+                offscreen = [max(offscreen[0], kr.width_px), max(offscreen[1], kr.height_px)]
+            if vis is not None:
+                kw["visual"] = CameraIntrinsics.from_hfov(vis.hfov_deg, vis.width_px, vis.height_px)
+                offscreen = [max(offscreen[0], vis.width_px), max(offscreen[1], vis.height_px)]
+            payload = PayloadConfig(**kw)
+        vehicles.append(
+            VehicleConfig(
+                v.name,
+                v.kind,
+                (float(v.start_m[0]), float(v.start_m[1]), z0),
+                payload=payload,
+                navigation=_navigation(v.kind, v.navigation_scale),
+                turbulence_sigma_m_s=v.turbulence_sigma_m_s,
+            )
+        )
+    return WorldConfig(
+        terrain=terrain,
+        land_cover=land_cover,
+        fires=tuple(
+            FireConfig(f.id, f.position_m, f.diameter_m, start_s=f.start_s, spread=f.spread)
+            for f in w.fires
+        ),
+        distractors=tuple(
+            DistractorConfig(d.id, d.kind, d.position_m, yaw_deg=d.yaw_deg, size_m=d.size_m)
+            for d in w.distractors
+        ),
+        vehicles=tuple(vehicles),
+        wind_m_s=w.wind_m_s,
+        sun=SunConfig(**dataclasses.asdict(w.sun)),
+        clutter=ClutterConfig(**dataclasses.asdict(w.clutter)),
+        offscreen_px=(offscreen[0], offscreen[1]),
+    )
+
+
+def build_scenario_world(s: Scenario):
+    """Build the scenario's world (errors from ``scenes`` are re-raised naming the file)."""
+    try:
+        config = scenario_world_config(s, scenario_terrain(s))
+        return build_world(config, np.random.default_rng([s.seed, 3]))
+    except ScenarioError:
+        raise
+    except ValueError as exc:  # WorldError, TerrainError, FireError, ... name the field
+        raise ScenarioError(f"{s.source or s.name}: world: {exc}") from exc
+
+
+def grid_geometry(s: Scenario, world) -> GridGeometry:
+    """The fuser's grid over the search area, its elevations from the world's (levelled) DEM."""
+    x0, x1, y0, y1 = s.mission.search_area_m
+    res = s.fuser.resolution_m
+    shape = (round((y1 - y0) / res), round((x1 - x0) / res))
+    t = world.terrain
+    try:
+        world.check_grid((x0, y0), res, shape)
+    except ValueError as exc:
+        raise ScenarioError(
+            f"{s.source or s.name}: fuser.resolution_m / mission.search_area_m: {exc}"
+        ) from exc
+    return GridGeometry.from_dem(
+        t.elevation_m, t.origin_m, t.resolution_m, origin_m=(x0, y0), resolution_m=res, shape=shape
+    )
+
+
+# ----------------------------------------------------------------------------- the network
+
+
+class Network:
+    """Latency, jitter and loss between the vehicles and the fuser (module docstring)."""
+
+    def __init__(self, latency_s: float, jitter_s: float, loss: float, rng: np.random.Generator):
+        """A link with those statistics, drawing from ``rng``."""
+        self.latency_s, self.jitter_s, self.loss = latency_s, jitter_s, loss
+        self.window_s = latency_s + 3.0 * jitter_s
+        self.rng = rng
+        self._queue: list[tuple[float, int, Any]] = []
+        self._n = 0
+        self.sent = self.lost = self.delivered = 0
+
+    def send(self, time_s: float, message: Any) -> None:
+        """Send a message stamped ``time_s`` (lost with probability ``loss``)."""
+        self.sent += 1
+        delay = max(0.0, self.latency_s + self.jitter_s * float(self.rng.standard_normal()))
+        if self.rng.random() < self.loss:
+            self.lost += 1
+            return
+        heapq.heappush(self._queue, (time_s + delay, self._n, (time_s, message)))
+        self._n += 1
+
+    def receive(self, now_s: float) -> list[Any]:
+        """Messages arrived by ``now_s`` whose reorder window has passed, in time-stamp order."""
+        arrived = []
+        while self._queue and self._queue[0][0] <= now_s:
+            arrived.append(heapq.heappop(self._queue)[2])
+        self._held = getattr(self, "_held", []) + arrived
+        ready = [m for m in self._held if m[0] + self.window_s <= now_s]
+        self._held = [m for m in self._held if m[0] + self.window_s > now_s]
+        ready.sort(key=lambda m: m[0])
+        self.delivered += len(ready)
+        return [m[1] for m in ready]
+
+    def flush(self) -> list[Any]:
+        """Everything still in flight or held, in time-stamp order (end of the mission)."""
+        rest = [m[2] for m in self._queue] + getattr(self, "_held", [])
+        self._queue, self._held = [], []
+        rest.sort(key=lambda m: m[0])
+        self.delivered += len(rest)
+        return [m[1] for m in rest]
+
+
+# ----------------------------------------------------------------------------- the log
+
+
+@dataclass
+class MissionLog:
+    """What a mission recorded (see the module docstring)."""
+
+    scenario: Scenario
+    geometry: GridGeometry
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    timings_s: dict = field(
+        default_factory=lambda: dict.fromkeys(
+            ("physics", "rendering", "sensors", "segmentation", "fusion", "other"), 0.0
+        )
+    )
+    readings: dict = field(default_factory=lambda: {"uv": [], "ir": [], "visual": []})
+    status_changes: list = field(default_factory=list)  # (time_s, alarm id, status)
+    fire_truth: list = field(default_factory=list)  # (time_s, {fire id: (3,) centre or None})
+    fire_starts: dict = field(default_factory=dict)
+    paths: dict = field(default_factory=dict)  # vehicle -> list of (t, x, y, z)
+    snapshots: list = field(default_factory=list)  # (time_s, label, probability, footprint)
+    frames: list = field(default_factory=list)  # sample sensor frames for the report
+    video: list = field(default_factory=list)  # (time_s, sensor image, probability)
+    visits: list = field(default_factory=list)  # (time_s, alarm id, event)
+    network: dict = field(default_factory=dict)
+    final_probability: np.ndarray | None = None
+    final_footprint: np.ndarray | None = None
+    alarms: dict = field(default_factory=dict)
+    dataset: list = field(default_factory=list)
+
+
+# ----------------------------------------------------------------------------- the mission
+
+
+@dataclass
+class _Confirmer:
+    name: str
+    alarm: int | None = None
+    target_m: np.ndarray | None = None
+    busy_until_s: float = -1.0
+    monitoring: bool = False
+
+
+def _pinhole(k: CameraIntrinsics) -> PinholeCamera:
+    return PinholeCamera(k.fx_px, k.fy_px, k.cx_px, k.cy_px, k.width_px, k.height_px)
+
+
+def _pose(sp) -> Pose:
+    return Pose(np.asarray(sp.rotation, float), np.asarray(sp.position_m, float))
+
+
+def _segmenter_threshold(s: Scenario) -> int | None:
+    path = resolve(s, s.fuser.calibration) if s.fuser.calibration else REFERENCE_CALIBRATION
+    if not path.is_file():
+        return None
+    cal = load_calibration(path)
+    thr = cal.meta.get("ir_threshold_counts")
+    return None if thr is None else int(thr)
+
+
+def make_plugins(
+    s: Scenario, geometry: GridGeometry, segmenter: str | None = None, fuser: str | None = None
+) -> tuple[Segmenter, Fuser, dict]:
+    """The segmenter and fuser of a scenario (or the given import paths), and the models."""
+    models = fusion_models(resolve(s, s.fuser.calibration) if s.fuser.calibration else None)
+    uv = s.vehicle("searcher").sensors.uv
+    models["uv"] = dataclasses.replace(
+        models["uv"],
+        h_aperture_deg=uv.h_aperture_deg,
+        v_aperture_deg=uv.v_aperture_deg,
+        max_range_m=min(models["uv"].max_range_m, uv.max_range_m)
+        if s.fuser.calibration
+        else uv.max_range_m,
+    )
+    seg_path = segmenter or s.fuser.segmenter
+    fus_path = fuser or s.fuser.fuser
+    seg_cls = load_plugin(seg_path, Segmenter) if seg_path else ThresholdSegmenter
+    fus_cls = load_plugin(fus_path, Fuser) if fus_path else GridFuser
+    seg = seg_cls(ir_threshold_counts=_segmenter_threshold(s))
+    fus = fus_cls(geometry=geometry, spec=s.fuser, models=models)
+    return seg, fus, models
+
+
+def _clock(log: MissionLog, key: str, t0: float) -> float:
+    now = time.perf_counter()
+    log.timings_s[key] += now - t0
+    return now
+
+
+def run_mission(
+    s: Scenario,
+    *,
+    segmenter: str | None = None,
+    fuser: str | None = None,
+    progress: Callable[[float, float], None] | None = None,
+    dataset: bool = False,
+    snapshot_times_s: tuple[float, ...] = (),
+) -> MissionLog:
+    """Fly the scenario (module docstring); returns the :class:`MissionLog` to score.
+
+    Args:
+        s: the validated scenario.
+        segmenter: import path overriding the scenario's segmenter (``package.module:Name``).
+        fuser: import path overriding the scenario's fuser.
+        progress: called with (sim time, duration) every simulated second.
+        dataset: keep every camera frame with its ground-truth mask, depth and poses.
+        snapshot_times_s: extra grid snapshot times (besides the end of the sweep, each
+            confirmation or discard, and the end).
+    """
+    wall0 = time.perf_counter()
+    world = build_scenario_world(s)
+    geometry = grid_geometry(s, world)
+    seg, fus, models = make_plugins(s, geometry, segmenter, fuser)
+    log = MissionLog(s, geometry)
+    log.fire_starts = {f.id: f.start_s for f in s.world.fires}
+    streams = np.random.default_rng([s.seed, 4]).spawn(6)
+    r_net, r_uv, r_ir, r_vis, r_nav = streams[:5]
+    del r_nav  # the navigation errors are drawn inside the world (its own seeded streams)
+    net = Network(s.network.latency_s, s.network.jitter_s, s.network.loss, r_net)
+    searcher = s.vehicle("searcher")
+    confirmer_spec = s.vehicle("confirmer")
+    m = s.mission
+
+    # the searcher: from its start to the sweep, then the lawnmower
+    sweep = lawnmower(
+        m.search_area_m,
+        spacing_m=m.spacing_m,
+        altitude_m=m.altitude_agl_m,
+        speed_m_s=m.speed_m_s,
+        terrain=world.terrain,
+        heading=m.heading,
+    )
+    start = sweep.sample(0.0).position_m
+    sx, sy, _ = searcher.start_m
+    if math.hypot(start[0] - sx, start[1] - sy) > 1.0:
+        transit = waypoint_trajectory(
+            np.array([[sx, sy, searcher.start_m[2]], [start[0], start[1], m.altitude_agl_m]]),
+            speed_m_s=m.speed_m_s,
+            terrain=world.terrain,
+        )
+        sweep = chain(transit, sweep, max_gap_m=50.0)
+    try:
+        world.set_trajectory(searcher.name, sweep)
+    except ValueError as exc:
+        raise ScenarioError(f"{s.source or s.name}: mission: {exc}") from exc
+    sweep_end_s = sweep.duration_s
+    uv_detector = UVDetector(UVDetectorModel(), r_uv)
+
+    # the confirmer's cameras
+    conf = _Confirmer(confirmer_spec.name) if confirmer_spec else None
+    renderers: dict[str, SceneRenderer] = {}
+    ir_cam = vis_cam = None
+    if confirmer_spec is not None:
+        if confirmer_spec.sensors.ir is not None:
+            sp = confirmer_spec.sensors.ir
+            k_ir = CameraIntrinsics.from_hfov(sp.hfov_deg, sp.width_px, sp.height_px)
+            ir_cam = InfraredCamera(InfraredCameraModel(), k_ir, r_ir, sp.supersample)
+            kr = ir_cam.render_intrinsics
+            renderers["ir"] = SceneRenderer(world.model, kr.width_px, kr.height_px)
+        if confirmer_spec.sensors.visual is not None:
+            sp = confirmer_spec.sensors.visual
+            k_vis = world.camera_intrinsics(confirmer_spec.name, "visual")
+            vis_cam = VisualCamera(DEFAULT_VISUAL, k_vis, r_vis)
+            renderers["visual"] = SceneRenderer(world.model, k_vis.width_px, k_vis.height_px)
+
+    rates = {"uv": searcher.sensors.uv.rate_hz}
+    if confirmer_spec is not None:
+        for cam in ("ir", "visual"):
+            spec = getattr(confirmer_spec.sensors, cam)
+            if spec is not None:
+                rates[cam] = spec.rate_hz
+    next_due = dict.fromkeys(rates, 0.0)
+    queue: list[int] = []
+    visits: dict[int, int] = {}
+    known_status: dict[int, str] = {}
+    last_frame: dict[str, Any] = {}
+    snapshot_at = sorted(snapshot_times_s)
+    swept = False
+    t = 0.0
+    next_progress = 1.0
+    uv_pose_cov_needed = s.fuser.uv_pose_samples > 0
+    try:
+        while t < s.duration_s - 1e-9:
+            t_next = min(s.duration_s, round(t + _TICK_S, 6))
+            t0 = time.perf_counter()
+            world.advance_to(t_next)
+            t0 = _clock(log, "physics", t0)
+            t = t_next
+            # sensors
+            if t + 1e-9 >= next_due["uv"]:
+                next_due["uv"] += 1.0 / rates["uv"]
+                reading = uv_detector.read(world, searcher.name)
+                seen = any(
+                    c.source == "fire" and c.visible_fraction > 0 for c in reading.contributions
+                )
+                est = world.sensor_pose_estimate(searcher.name, "uv")
+                log.readings["uv"].append((t, bool(seen), bool(reading.detected)))
+                msg = FireSensorReading(
+                    t,
+                    bool(reading.detected),
+                    _pose(est),
+                    models["uv"],
+                    pose_covariance=est.covariance if uv_pose_cov_needed else None,
+                    pose_samples=s.fuser.uv_pose_samples,
+                    source=f"{searcher.name}/uv",
+                )
+                net.send(t, msg)
+                t0 = _clock(log, "sensors", t0)
+            if conf is not None and conf.target_m is not None:
+                t0 = _camera_frames(
+                    s,
+                    world,
+                    log,
+                    conf,
+                    confirmer_spec,
+                    rates,
+                    next_due,
+                    t,
+                    renderers,
+                    ir_cam,
+                    vis_cam,
+                    seg,
+                    models,
+                    net,
+                    last_frame,
+                    dataset,
+                    t0,
+                )
+            # the fuser
+            for msg in net.receive(t):
+                fus.apply(msg)
+            fus.advance_to(max(0.0, t - net.window_s))
+            t0 = _clock(log, "fusion", t0)
+            alarms = fus.alarms()
+            _record_status(log, fus, known_status, t, world, geometry)
+            if not swept and t >= sweep_end_s:
+                swept = True
+                log.snapshots.append(
+                    (t, "end of sweep", fus.probability(), world.burning_footprint(geometry))
+                )
+            while snapshot_at and t >= snapshot_at[0]:
+                log.snapshots.append(
+                    (
+                        t,
+                        f"t = {snapshot_at.pop(0):g} s",
+                        fus.probability(),
+                        world.burning_footprint(geometry),
+                    )
+                )
+            if conf is not None:
+                _dispatch(s, world, log, conf, confirmer_spec, alarms, queue, visits, t, seg)
+            _record_paths(s, world, log, t)
+            if len(log.video) == 0 or t - log.video[-1][0] >= 2.0 - 1e-9:
+                log.video.append((t, last_frame.get("display"), fus.probability()))
+            _clock(log, "other", t0)
+            if progress is not None and t >= next_progress:
+                next_progress += 1.0
+                progress(t, s.duration_s)
+            done = (
+                swept
+                and not queue
+                and (conf is None or conf.alarm is None or conf.monitoring)
+                and not any(a.status.value == "raised" for a in alarms.values())
+                and (conf is None or all(visits.get(i, 0) for i, a in alarms.items() if a.live))
+            )
+            if done and t >= sweep_end_s + s.fuser.alarm_period_s * (
+                s.fuser.confirm_evaluations + 1
+            ):
+                break
+        for msg in net.flush():
+            fus.apply(msg)
+        fus.advance_to(t)
+        if hasattr(fus, "tracker"):
+            fus.tracker.update(fus.grid, force=True)
+        _record_status(log, fus, known_status, t, world, geometry)
+    finally:
+        for r in renderers.values():
+            r.close()
+    log.sim_time_s = t
+    log.final_probability = fus.probability()
+    log.final_footprint = world.burning_footprint(geometry)
+    log.snapshots.append((t, "end", log.final_probability, log.final_footprint))
+    log.alarms = fus.alarms()
+    log.network = {"sent": net.sent, "lost": net.lost, "delivered": net.delivered}
+    log.wall_time_s = time.perf_counter() - wall0
+    log.timings_s["other"] += log.wall_time_s - sum(log.timings_s.values())
+    return log
+
+
+def _record_paths(s: Scenario, world, log: MissionLog, t: float) -> None:
+    for v in s.fleet:
+        path = log.paths.setdefault(v.name, [])
+        if not path or t - path[-1][0] >= 1.0 - 1e-9:
+            p = world.sensor_pose_true(v.name, "uv" if v.kind == "marvin" else "ir").position_m
+            path.append((t, float(p[0]), float(p[1]), float(p[2])))
+
+
+def _record_status(log, fus, known, t, world, geometry) -> None:
+    changed = False
+    for aid, a in fus.alarms().items():
+        st = a.status.value
+        if known.get(aid) != st:
+            known[aid] = st
+            log.status_changes.append((t, aid, st))
+            changed = True
+            if st in ("confirmed", "discarded"):
+                log.snapshots.append(
+                    (t, f"alarm {aid} {st}", fus.probability(), world.burning_footprint(geometry))
+                )
+    last = log.fire_truth[-1][0] if log.fire_truth else -1e9
+    if changed or t - last >= 1.0 - 1e-9:
+        truth = world.truth()
+        log.fire_truth.append(
+            (
+                t,
+                {
+                    f.fire_id: (np.asarray(f.centre_m, float).copy() if f.burning else None)
+                    for f in truth.fires
+                },
+            )
+        )
+
+
+def _camera_frames(
+    s,
+    world,
+    log,
+    conf,
+    spec,
+    rates,
+    next_due,
+    t,
+    renderers,
+    ir_cam,
+    vis_cam,
+    seg,
+    models,
+    net,
+    last_frame,
+    dataset,
+    t0,
+):
+    """Take the confirmer's due camera frames of its current target (segmented, sent)."""
+    pose_true = world.sensor_pose_true(conf.name, "ir" if ir_cam else "visual").position_m
+    if np.linalg.norm(pose_true - conf.target_m) > _VIEW_RANGE_FACTOR * math.hypot(
+        s.mission.dispatch.orbit_radius_m, s.mission.dispatch.orbit_altitude_m
+    ):
+        return t0  # still in transit
+    for cam in ("ir", "visual"):
+        if cam not in renderers or t + 1e-9 < next_due[cam]:
+            continue
+        next_due[cam] = t + 1.0 / rates[cam]
+        if cam == "ir":
+            frame = world.render(
+                renderers["ir"], conf.name, "ir", rgb=False, depth=True, segmentation=True
+            )
+            t0 = _clock(log, "rendering", t0)
+            img = ir_cam.image_from_frame(world, frame, world.sensor_pose_true(conf.name, "ir"))
+            t0 = _clock(log, "sensors", t0)
+            mask = np.asarray(seg.segment_ir(img.counts), bool)
+            t0 = _clock(log, "segmentation", t0)
+            truth = img.temperature_k >= _BURNING_K
+            display = img.display
+            k = ir_cam.intrinsics
+        else:
+            frame = world.render(
+                renderers["visual"], conf.name, "visual", rgb=True, depth=True, segmentation=True
+            )
+            t0 = _clock(log, "rendering", t0)
+            rgb = vis_cam.capture(frame.rgb)
+            t0 = _clock(log, "sensors", t0)
+            mask = np.asarray(seg.segment_visual(rgb), bool)
+            t0 = _clock(log, "segmentation", t0)
+            truth = world.category_mask(frame.geom_id, "flame", "embers")
+            display = rgb
+            k = world.camera_intrinsics(conf.name, "visual")
+        est = world.sensor_pose_estimate(conf.name, cam)
+        log.readings[cam].append((t, bool(truth.any()), bool(mask.any())))
+        msg = CameraReading(
+            t,
+            mask,
+            _pinhole(k),
+            _pose(est),
+            est.covariance,
+            models[cam],
+            source=f"{conf.name}/{cam}",
+        )
+        net.send(t, msg)
+        last_frame["display"] = display
+        if len(log.frames) < _SNAPSHOT_FRAMES and (truth.any() or len(log.frames) < 2):
+            log.frames.append(
+                {"time_s": t, "sensor": cam, "image": display, "mask": mask, "truth": truth}
+            )
+        if dataset:
+            true_pose = world.sensor_pose_true(conf.name, cam)
+            depth = frame.depth_m
+            if cam == "ir" and depth.shape != mask.shape:
+                ss = ir_cam.supersample
+                depth = depth.reshape(mask.shape[0], ss, mask.shape[1], ss).min(axis=(1, 3))
+            log.dataset.append(
+                {
+                    "time_s": t,
+                    "sensor": cam,
+                    "image": display,
+                    "raw": img.counts if cam == "ir" else rgb,
+                    "truth": truth,
+                    "depth_m": depth,
+                    "pose_true": true_pose,
+                    "pose_estimate": est,
+                    "intrinsics": k,
+                }
+            )
+        t0 = _clock(log, "other", t0)
+    return t0
+
+
+def _dispatch(s, world, log, conf, spec, alarms, queue, visits, t, seg) -> None:
+    """Queue new alarms; send the confirmer to the next one when it is free."""
+    d = s.mission.dispatch
+    # every live alarm is viewed once, even one the UV readings alone confirmed (a steady UV
+    # false source does that): only the cameras can tell it from a fire; one still raised
+    # after its visit is viewed once more
+    for aid, a in sorted(alarms.items()):
+        n = visits.get(aid, 0)
+        wanted = a.live and (n == 0 or (n == 1 and a.status.value == "raised"))
+        if wanted and aid not in queue and aid != conf.alarm:
+            queue.append(aid)
+    queue[:] = [q for q in queue if alarms[q].live]
+    current = alarms.get(conf.alarm) if conf.alarm is not None else None
+    finished = t >= conf.busy_until_s
+    if (
+        current is not None
+        and not conf.monitoring
+        and current.status.value != "raised"
+        and not finished
+    ):
+        finished = False  # finish the orbit: the views keep localising the alarm
+    if not finished:
+        return
+    if conf.alarm is not None:
+        log.visits.append((t, conf.alarm, "left"))
+    if not queue:
+        confirmed = [a for a in alarms.values() if a.status.value == "confirmed"]
+        if d.monitor and confirmed:
+            target = max(confirmed, key=lambda a: a.raised_s)
+            _fly_orbit(s, world, log, conf, target, t, seg, monitoring=True)
+        else:
+            conf.alarm, conf.target_m, conf.monitoring = None, None, False
+        return
+    here = world.sensor_pose_true(conf.name, "ir" if spec.sensors.ir else "visual").position_m
+    if d.policy == "nearest":
+        queue.sort(key=lambda q: float(np.hypot(*(alarms[q].region.mean_m[:2] - here[:2]))))
+    aid = queue.pop(0)
+    visits[aid] = visits.get(aid, 0) + 1
+    _fly_orbit(s, world, log, conf, alarms[aid], t, seg, monitoring=False)
+
+
+def _fly_orbit(s, world, log, conf, alarm, t, seg, *, monitoring: bool) -> None:
+    d = s.mission.dispatch
+    centre = np.asarray(alarm.region.mean_m, float).copy()
+    centre[2] = float(world.terrain.elevation_at(centre[None, :2])[0])
+    here = world.sensor_pose_true(
+        conf.name, "ir" if s.vehicle("confirmer").sensors.ir else "visual"
+    ).position_m
+    x0, x1, y0, y1 = world.terrain.extent_m
+    r = d.orbit_radius_m
+    cx = float(np.clip(centre[0], x0 + r + 5.0, x1 - r - 5.0))
+    cy = float(np.clip(centre[1], y0 + r + 5.0, y1 - r - 5.0))
+    orbit_centre = np.array([cx, cy, centre[2]])
+    # enter the circle from where the confirmer is, or (when inside it) from a point outside
+    # along the same bearing; a hover bridge (scenes.chain) joins the confirmer's position
+    away = here[:2] - orbit_centre[:2]
+    dist = float(np.hypot(*away))
+    if dist <= r * 1.2:
+        away = away / dist if dist > 1e-6 else np.array([1.0, 0.0])
+        entry = orbit_centre[:2] + 1.3 * r * away
+        entry = np.clip(entry, [x0 + 2.0, y0 + 2.0], [x1 - 2.0, y1 - 2.0])
+    else:
+        entry = here[:2]
+    try:
+        circle = orbit(
+            orbit_centre,
+            radius_m=r,
+            altitude_m=centre[2] + d.orbit_altitude_m,
+            speed_m_s=d.orbit_speed_m_s,
+            turns=d.turns,
+            terrain=world.terrain,
+            altitude_mode="absolute",
+            entry_from_m=entry,
+        )
+        stub = waypoint_trajectory(
+            np.array([here, here + np.array([0.5, 0.0, 0.0])]),
+            speed_m_s=1.0,
+            altitude_mode="absolute",
+        )
+        traj = chain(stub, circle, max_gap_m=2000.0)
+        world.set_trajectory(conf.name, traj)
+    except ValueError as exc:
+        raise ScenarioError(
+            f"{s.source or s.name}: mission.dispatch: alarm {alarm.id}: {exc}"
+        ) from exc
+    world.point_gimbal(conf.name, centre)
+    seg.reset()
+    conf.alarm, conf.target_m, conf.monitoring = alarm.id, centre, monitoring
+    conf.busy_until_s = t + traj.duration_s
+    log.visits.append((t, alarm.id, "monitor" if monitoring else "dispatched"))
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write JSON atomically (a temporary file renamed over the target)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, allow_nan=False))
+    tmp.replace(path)

@@ -1,0 +1,181 @@
+"""Bring your own algorithm: the segmenter and fuser protocols, and the bundled implementations.
+
+The bench exists to test algorithms other than ours. A scenario (``fuser.segmenter``,
+``fuser.fuser``) or the command line (``--segmenter``, ``--fuser``) names an implementation by
+import path, ``package.module:Name``; :func:`load_plugin` imports it and checks that it has the
+protocol's methods. The mission (:mod:`scenarios.mission`) talks to both only through these
+protocols, and the bundled :class:`ThresholdSegmenter` and :class:`GridFuser` implement them
+the same way a user's class would.
+
+**Segmenter** (constructed as ``Name(ir_threshold_counts=..., visual_rule=...)``; unknown
+keywords may be ignored):
+
+* ``segment_ir(counts) -> mask``: (H, W) uint16 14-bit IR counts to an (H, W) bool fire mask;
+* ``segment_visual(rgb) -> mask``: (H, W, 3) uint8 sRGB to an (H, W) bool mask. It is called
+  on consecutive frames of one camera and may keep state (flicker); ``reset()`` is called when
+  the camera starts viewing a new alarm.
+
+**Fuser** (constructed as ``Name(geometry=GridGeometry, spec=FuserSpec, models=dict)``, with
+``models`` the fuser's sensor models ``{"uv", "ir", "visual"}``):
+
+* ``apply(reading)``: a :class:`fusion.FireSensorReading` or :class:`fusion.CameraReading`,
+  delivered in time-stamp order;
+* ``advance_to(time_s)``: the clock moves on (prediction, and the alarm evaluation every
+  ``spec.alarm_period_s``);
+* ``alarms() -> dict[int, fusion.Alarm]``: every alarm ever raised, by id, with ``status``
+  (``.value`` ``raised``, ``confirmed`` or ``discarded``), ``raised_s``, ``region`` (its
+  ``mean_m``, ``covariance_m2`` and ``cells``) and ``history`` of ``(time_s, mean_m,
+  covariance_m2, mass, peak)``;
+* ``probability() -> ndarray``: (ny, nx) per-cell fire probability on ``geometry``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from fusion import AlarmConfig, AlarmTracker, FireGrid, GridConfig, GridGeometry, SpreadModel
+from sensors.segmentation import FlickerBuffer, segment_ir, segment_visual
+
+
+class PluginError(ValueError):
+    """A plugin path that does not import, or a class without the protocol's methods."""
+
+
+@runtime_checkable
+class Segmenter(Protocol):
+    """What the mission asks of a segmenter (module docstring)."""
+
+    def segment_ir(self, counts: np.ndarray) -> np.ndarray: ...  # noqa: D102
+
+    def segment_visual(self, rgb: np.ndarray) -> np.ndarray: ...  # noqa: D102
+
+    def reset(self) -> None: ...  # noqa: D102
+
+
+@runtime_checkable
+class Fuser(Protocol):
+    """What the mission asks of a fuser (module docstring)."""
+
+    def apply(self, reading: Any) -> None: ...  # noqa: D102
+
+    def advance_to(self, time_s: float) -> None: ...  # noqa: D102
+
+    def alarms(self) -> dict: ...  # noqa: D102
+
+    def probability(self) -> np.ndarray: ...  # noqa: D102
+
+
+class ThresholdSegmenter:
+    """firebench's segmentation (:mod:`sensors.segmentation`) behind the protocol.
+
+    IR: the trained count threshold (the calibration's ``ir_threshold_counts``), Otsu's
+    fallback when None. Visual: the fire-colour rule with the Phillips-style flicker buffer.
+    """
+
+    def __init__(
+        self,
+        ir_threshold_counts: int | None = None,
+        visual_rule: str = "chen",
+        flicker_frames: int = 10,
+        **_: Any,
+    ) -> None:
+        """Keep the threshold and the visual rule; the flicker buffer starts empty."""
+        self.ir_threshold_counts = ir_threshold_counts
+        self.visual_rule = visual_rule
+        self.flicker_frames = flicker_frames
+        self._buffer = FlickerBuffer(flicker_frames)
+
+    def segment_ir(self, counts: np.ndarray) -> np.ndarray:
+        """Threshold and clean-up (:func:`sensors.segmentation.segment_ir`)."""
+        return segment_ir(counts, self.ir_threshold_counts)
+
+    def segment_visual(self, rgb: np.ndarray) -> np.ndarray:
+        """Colour and flicker (:func:`sensors.segmentation.segment_visual`)."""
+        return segment_visual(rgb, self._buffer, rule=self.visual_rule)
+
+    def reset(self) -> None:
+        """A new view: empty the flicker buffer."""
+        self._buffer = FlickerBuffer(self.flicker_frames)
+
+
+class GridFuser:
+    """The paper's grid (:class:`fusion.FireGrid`) and alarm tracker behind the protocol."""
+
+    def __init__(self, geometry: GridGeometry, spec: Any, models: dict, **_: Any) -> None:
+        """A grid at the spec's prior, with its transition model and alarm tracker."""
+        spread = (
+            None
+            if spec.spread is None
+            else SpreadModel(rate_of_spread_mps=spec.spread.rate_of_spread_m_s)
+        )
+        self.grid = FireGrid(geometry, GridConfig(prior=spec.prior), spread)
+        self.tracker = AlarmTracker(
+            AlarmConfig(
+                threshold=spec.alarm_threshold,
+                period_s=spec.alarm_period_s,
+                confirm_probability=spec.confirm_probability,
+                confirm_evaluations=spec.confirm_evaluations,
+                gate_m=spec.gate_m,
+            )
+        )
+        self.models = models
+
+    def apply(self, reading: Any) -> None:
+        """Bayes' update of the grid with one reading (eqs. 1-4)."""
+        if reading.time_s < self.grid.time_s:  # late but within the network's window
+            reading = _retimed(reading, self.grid.time_s)
+        self.grid.apply(reading)
+
+    def advance_to(self, time_s: float) -> None:
+        """Predict to ``time_s`` (eq. 5) and evaluate the alarms when due (section 3.4)."""
+        if time_s > self.grid.time_s:
+            self.grid.predict_to(time_s)
+        self.tracker.update(self.grid)
+
+    def alarms(self) -> dict:
+        """The tracker's alarms by id."""
+        return self.tracker.alarms
+
+    def probability(self) -> np.ndarray:
+        """The grid's per-cell probability."""
+        return self.grid.probability()
+
+
+_METHODS = {
+    Segmenter: ("segment_ir", "segment_visual", "reset"),
+    Fuser: ("apply", "advance_to", "alarms", "probability"),
+}
+
+
+def _retimed(reading: Any, time_s: float) -> Any:
+    """A reading stamped at ``time_s`` (a message that arrived after the grid moved on)."""
+    import dataclasses
+
+    return dataclasses.replace(reading, time_s=time_s)
+
+
+def load_plugin(path: str, protocol: type) -> type:
+    """Import ``package.module:Name`` and check it implements ``protocol``.
+
+    Raises:
+        PluginError: naming the path and what is wrong.
+    """
+    if not isinstance(path, str) or path.count(":") != 1:
+        raise PluginError(f"{path!r}: need an import path 'package.module:Name'")
+    module_name, name = path.split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise PluginError(f"{path}: cannot import {module_name!r}: {exc}") from None
+    cls = getattr(module, name, None)
+    if cls is None:
+        raise PluginError(f"{path}: module {module_name!r} has no {name!r}")
+    missing = [m for m in _METHODS[protocol] if not callable(getattr(cls, m, None))]
+    if missing:
+        raise PluginError(
+            f"{path}: {name} does not implement {protocol.__name__}: missing {', '.join(missing)}"
+        )
+    return cls

@@ -1,0 +1,716 @@
+"""Scenario files: YAML validated into typed, frozen models before anything is built.
+
+A scenario file names the world, the fleet, the mission, the network, the fuser, the run's
+duration and seed, and the expected outcome as bounds on metrics (``README.md`` documents every
+field; :data:`scenarios.bundled` lists the bundled files). Loading is strict, as a test bench's
+input must be: an unknown key, a value of the wrong type, a number outside its range, a missing
+file or an inconsistent combination (a search area off the terrain, a fire outside the world)
+raises :class:`ScenarioError` naming the file, the field path (``fleet[1].sensors.ir.rate_hz``)
+and the reason, and nothing is rendered or written.
+
+Units are in the field names (``_m``, ``_s``, ``_hz``, ``_deg``, ``_m_s``), as everywhere in
+firebench. A ``quick:`` section holds overrides (same structure, merged over the file) that a
+``--quick`` run applies: each scenario states itself what its fast CI variant is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario: the message names the file, the field path and the reason."""
+
+
+# ----------------------------------------------------------------------------- the models
+
+
+@dataclass(frozen=True)
+class TerrainSpec:
+    """The DEM.
+
+    Attributes:
+        source: ``fractal`` (seeded synthesis), ``jacksboro`` (the real USGS DEM in
+            matplotlib's sample data, resampled to ``resolution_m`` and cropped to
+            ``size_m`` from ``window_origin_m``), or ``file`` (``path``: .npy/.npz/PNG/GeoTIFF).
+        size_m: side of the square world, metres.
+        resolution_m: DEM spacing, metres (the heightfield's vertex spacing: rendering cost
+            grows with its square; 2 m over 400 m is 201 x 201 vertices).
+        relief_m: fractal relief (highest minus lowest point), metres.
+        roughness: fractal roughness in (0, 1) (``1 - Hurst exponent``).
+        window_origin_m: jacksboro: south-west corner of the crop in the resampled DEM, metres.
+        path: file: the DEM file, relative to the scenario file.
+    """
+
+    source: Literal["fractal", "jacksboro", "file"] = "fractal"
+    size_m: float = 400.0
+    resolution_m: float = 2.0
+    relief_m: float = 15.0
+    roughness: float = 0.3
+    window_origin_m: tuple[float, float] = (1500.0, 1500.0)
+    path: str | None = None
+
+
+@dataclass(frozen=True)
+class FireSpec:
+    """A fire source (see :class:`scenes.FireConfig`).
+
+    Attributes:
+        id: its name.
+        position_m: (x, y) of its centre, world metres.
+        diameter_m: initial diameter, metres.
+        start_s: ignition time, seconds.
+        spread: whether it spreads (cellular automaton, wind and slope).
+    """
+
+    id: str
+    position_m: tuple[float, float]
+    diameter_m: float = 2.0
+    start_s: float = 0.0
+    spread: bool = False
+
+
+@dataclass(frozen=True)
+class DistractorSpec:
+    """A false-alarm source (see :class:`scenes.DistractorConfig`).
+
+    Attributes:
+        id: its name.
+        kind: one of :class:`scenes.DistractorKind`'s values (``hot_rock``, ``electric_arc``, ...).
+        position_m: (x, y), world metres.
+        size_m: characteristic size, metres (None: the kind's default).
+        yaw_deg: heading, degrees counter-clockwise from east.
+    """
+
+    id: str
+    kind: str
+    position_m: tuple[float, float]
+    size_m: float | None = None
+    yaw_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class SunSpec:
+    """Sun and air (see :class:`scenes.SunConfig`)."""
+
+    azimuth_deg: float = 150.0
+    elevation_deg: float = 50.0
+    irradiance_w_m2: float = 800.0
+    air_temperature_k: float = 295.0
+
+
+@dataclass(frozen=True)
+class ClutterSpec:
+    """Vegetation and objects (see :class:`scenes.ClutterConfig`)."""
+
+    density_scale: float = 1.0
+    max_instances: int = 300
+    buildings: int = 3
+    road_vehicles: int = 1
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """The world.
+
+    Attributes:
+        terrain: the DEM.
+        fires: fire sources.
+        distractors: false-alarm sources.
+        wind_m_s: (east, north) mean wind, m/s.
+        sun: sun and air.
+        clutter: vegetation and objects.
+    """
+
+    terrain: TerrainSpec = field(default_factory=TerrainSpec)
+    fires: tuple[FireSpec, ...] = ()
+    distractors: tuple[DistractorSpec, ...] = ()
+    wind_m_s: tuple[float, float] = (2.0, 1.0)
+    sun: SunSpec = field(default_factory=SunSpec)
+    clutter: ClutterSpec = field(default_factory=ClutterSpec)
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """A camera on the confirmer.
+
+    Attributes:
+        rate_hz: frames per second while viewing an alarm.
+        width_px, height_px: image size.
+        hfov_deg: horizontal field of view, degrees.
+        supersample: IR only: render at this many samples per pixel side (sub-pixel flames).
+    """
+
+    rate_hz: float = 1.0
+    width_px: int = 320
+    height_px: int = 240
+    hfov_deg: float = 45.0
+    supersample: int = 2
+
+
+@dataclass(frozen=True)
+class UVSpec:
+    """The UV fire sensor on the searcher.
+
+    Attributes:
+        rate_hz: readings per second (each integrates the detector's window).
+        h_aperture_deg, v_aperture_deg: full apertures, degrees.
+        max_range_m: maximum range, metres.
+    """
+
+    rate_hz: float = 1.0
+    h_aperture_deg: float = 40.0
+    v_aperture_deg: float = 40.0
+    max_range_m: float = 60.0
+
+
+@dataclass(frozen=True)
+class SensorsSpec:
+    """A vehicle's sensors; None leaves a sensor off."""
+
+    uv: UVSpec | None = None
+    ir: CameraSpec | None = None
+    visual: CameraSpec | None = None
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """One helicopter of the fleet.
+
+    Attributes:
+        name: its name (``marvin``, ``heliv``, ...).
+        kind: airframe: ``marvin`` (UV sensor) or ``heliv`` (IR + visual on a gimbal).
+        role: ``searcher`` (sweeps the area with the UV sensor) or ``confirmer`` (dispatched
+            to alarms with its cameras).
+        start_m: (x, y, z) start position, world metres (z above the terrain there).
+        sensors: what it carries and at what rates.
+        navigation_scale: multiplies every standard deviation of the kind's navigation error
+            model (1: the preset; 5: degraded navigation).
+        turbulence_sigma_m_s: gust intensity per axis.
+    """
+
+    name: str
+    kind: Literal["marvin", "heliv"]
+    role: Literal["searcher", "confirmer"]
+    start_m: tuple[float, float, float]
+    sensors: SensorsSpec = field(default_factory=SensorsSpec)
+    navigation_scale: float = 1.0
+    turbulence_sigma_m_s: float = 0.8
+
+
+@dataclass(frozen=True)
+class DispatchSpec:
+    """How the confirmer serves alarms.
+
+    Attributes:
+        policy: ``oldest`` (first raised first) or ``nearest`` (closest to the confirmer).
+        orbit_radius_m: radius of the viewing orbit around an alarm, metres.
+        orbit_altitude_m: height above the alarm, metres.
+        orbit_speed_m_s: speed on the orbit, m/s.
+        transit_speed_m_s: speed to the orbit, m/s.
+        turns: orbits flown per alarm.
+        monitor: after the queue empties, keep orbiting the last confirmed fire.
+    """
+
+    policy: Literal["oldest", "nearest"] = "oldest"
+    orbit_radius_m: float = 60.0
+    orbit_altitude_m: float = 50.0
+    orbit_speed_m_s: float = 6.0
+    transit_speed_m_s: float = 10.0
+    turns: float = 1.0
+    monitor: bool = True
+
+
+@dataclass(frozen=True)
+class MissionSpec:
+    """The search.
+
+    Attributes:
+        search_area_m: (x_min, x_max, y_min, y_max) the searcher sweeps, world metres.
+        spacing_m: distance between sweep lines, metres.
+        altitude_agl_m: the searcher's height above the terrain, metres.
+        speed_m_s: the searcher's ground speed, m/s.
+        heading: ``x`` (east-west lines) or ``y``.
+        dispatch: the confirmer's policy.
+    """
+
+    search_area_m: tuple[float, float, float, float]
+    spacing_m: float = 25.0
+    altitude_agl_m: float = 30.0
+    speed_m_s: float = 8.0
+    heading: Literal["x", "y"] = "x"
+    dispatch: DispatchSpec = field(default_factory=DispatchSpec)
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """The links from the vehicles to the central fuser.
+
+    Attributes:
+        latency_s: mean one-way delay, seconds.
+        jitter_s: standard deviation of the delay, seconds (the fuser reorders by time stamp).
+        loss: probability that a message is lost, in [0, 1).
+    """
+
+    latency_s: float = 0.1
+    jitter_s: float = 0.02
+    loss: float = 0.0
+
+
+@dataclass(frozen=True)
+class SpreadSpec:
+    """The fuser's transition model (eq. 5): None disables prediction."""
+
+    rate_of_spread_m_s: float = 0.01
+
+
+@dataclass(frozen=True)
+class FuserSpec:
+    """The central fuser.
+
+    Attributes:
+        resolution_m: grid cell side, metres (the grid covers the search area).
+        prior: prior fire probability of a cell.
+        spread: transition model; None: static grid.
+        alarm_threshold: probability over which a cell belongs to an alarm region.
+        alarm_period_s: ``T``, the time between alarm evaluations, seconds.
+        confirm_probability: peak probability that confirms an alarm.
+        confirm_evaluations: consecutive evaluations at or over it.
+        gate_m: association gate of alarms, metres.
+        uv_pose_samples: samples of eq. (7) for the UV reading's pose uncertainty (0: neglect
+            it, as the paper does for MARVIN).
+        calibration: a ``calibration.json`` whose measured rates the fuser uses instead of
+            Table 1 (relative to the scenario file); None: Table 1.
+        fuser: import path ``package.module:Name`` of the fuser (None: firebench's grid).
+        segmenter: import path of the segmenter (None: firebench's).
+    """
+
+    resolution_m: float = 1.0
+    prior: float = 0.01
+    spread: SpreadSpec | None = None
+    alarm_threshold: float = 0.5
+    alarm_period_s: float = 5.0
+    confirm_probability: float = 0.95
+    confirm_evaluations: int = 3
+    gate_m: float = 10.0
+    uv_pose_samples: int = 0
+    calibration: str | None = None
+    fuser: str | None = None
+    segmenter: str | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole scenario file (module docstring).
+
+    Attributes:
+        name: the scenario's name.
+        description: one paragraph on what it tests.
+        seed: master seed: every random stream is spawned from it.
+        duration_s: longest simulated time, seconds (the mission may end earlier, once the
+            sweep is flown and no alarm is pending).
+        world: the world.
+        fleet: the vehicles (one searcher, at most one confirmer).
+        mission: the search and the dispatch.
+        network: the links.
+        fuser: the fuser.
+        expect: metric bounds, ``"detection.final_error_m": [0, 3]`` (null for an open end).
+        source: the file it was loaded from (set by :func:`load_scenario`).
+    """
+
+    name: str
+    duration_s: float
+    world: WorldSpec
+    fleet: tuple[VehicleSpec, ...]
+    mission: MissionSpec
+    description: str = ""
+    seed: int = 0
+    network: NetworkSpec = field(default_factory=NetworkSpec)
+    fuser: FuserSpec = field(default_factory=FuserSpec)
+    expect: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+    source: str | None = None
+
+    def vehicle(self, role: str) -> VehicleSpec | None:
+        """The fleet's vehicle with that role, if any."""
+        return next((v for v in self.fleet if v.role == role), None)
+
+
+# ----------------------------------------------------------------------------- the loader
+
+
+class _Where:
+    """The file and field path an error is reported at."""
+
+    def __init__(self, file: str, path: str = "") -> None:
+        self.file, self.path = file, path
+
+    def at(self, key: str | int) -> _Where:
+        if isinstance(key, int):
+            return _Where(self.file, f"{self.path}[{key}]")
+        return _Where(self.file, f"{self.path}.{key}" if self.path else key)
+
+    def error(self, reason: str) -> ScenarioError:
+        return ScenarioError(f"{self.file}: {self.path or '<top level>'}: {reason}")
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", str(tp).replace("typing.", ""))
+
+
+def _convert(tp: Any, value: Any, where: _Where) -> Any:
+    """``value`` as type ``tp`` (a dataclass, scalar, Literal, tuple, dict or optional)."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        if len(inner) == 1:
+            return _convert(inner[0], value, where)
+        for a in inner:  # str | None etc. never reach here with more than one non-None
+            try:
+                return _convert(a, value, where)
+            except ScenarioError:
+                continue
+        raise where.error(f"{value!r} is none of {', '.join(_type_name(a) for a in inner)}")
+    if value is None:
+        raise where.error(f"required, need {_type_name(tp)}, got null")
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, where)
+    if origin is Literal:
+        if value not in args:
+            raise where.error(f"{value!r} is not one of {', '.join(map(repr, args))}")
+        return value
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise where.error(f"need a list, got {type(value).__name__} {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, where.at(i)) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise where.error(f"need a list of {len(args)} values, got {len(value)}")
+        return tuple(
+            _convert(a, v, where.at(i)) for i, (a, v) in enumerate(zip(args, value, strict=True))
+        )
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise where.error(f"need a mapping, got {type(value).__name__}")
+        return {str(k): _convert(args[1], v, where.at(str(k))) for k, v in value.items()}
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise where.error(f"need true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise where.error(f"need an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise where.error(f"need a number, got {value!r}")
+        if not math.isfinite(float(value)):
+            raise where.error(f"need a finite number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise where.error(f"need a string, got {value!r}")
+        return value
+    raise where.error(f"unsupported field type {_type_name(tp)}")  # a bug in the models
+
+
+def _build(cls: type, data: Any, where: _Where) -> Any:
+    if not isinstance(data, dict):
+        raise where.error(f"need a mapping of {cls.__name__}'s fields, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {
+        f.name: f for f in dataclasses.fields(cls) if not (cls is Scenario and f.name == "source")
+    }
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise where.at(unknown[0]).error(f"unknown key (known: {', '.join(sorted(fields))})")
+    kwargs = {}
+    for name, f in fields.items():
+        if name in data:
+            kwargs[name] = _convert(hints[name], data[name], where.at(name))
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise where.at(name).error("required field is missing")
+    return cls(**kwargs)
+
+
+def _merge(base: Any, over: Any) -> Any:
+    """``over`` merged into ``base``: mappings recursively, anything else replaced."""
+    if isinstance(base, dict) and isinstance(over, dict):
+        out = dict(base)
+        for k, v in over.items():
+            out[k] = _merge(base[k], v) if k in base else v
+        return out
+    return over
+
+
+def _positive(where: _Where, value: float, *, allow_zero: bool = False) -> None:
+    if value < 0 or (value == 0 and not allow_zero):
+        raise where.error(f"must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+
+
+def _probability(where: _Where, value: float, *, open_hi: bool = True) -> None:
+    if not (0.0 <= value < 1.0 if open_hi else 0.0 <= value <= 1.0):
+        raise where.error(f"must be in [0, {'1)' if open_hi else '1]'}, got {value!r}")
+
+
+def validate(s: Scenario, where: _Where) -> None:
+    """Ranges and consistency (the types are already checked by the loader)."""
+    _positive(where.at("duration_s"), s.duration_s)
+    if s.seed < 0:
+        raise where.at("seed").error(f"must be >= 0, got {s.seed}")
+    t = s.world.terrain
+    tw = where.at("world").at("terrain")
+    for name in ("size_m", "resolution_m"):
+        _positive(tw.at(name), getattr(t, name))
+    if t.source == "fractal":
+        _positive(tw.at("relief_m"), t.relief_m, allow_zero=True)
+        if not 0.0 < t.roughness < 1.0:
+            raise tw.at("roughness").error(f"must be in (0, 1), got {t.roughness}")
+    if t.size_m / t.resolution_m > 1000:
+        raise tw.at("resolution_m").error(
+            f"{t.size_m / t.resolution_m:.0f} samples a side is more than the 1000 allowed"
+        )
+    if t.source == "file":
+        if not t.path:
+            raise tw.at("path").error("required when source is 'file'")
+        p = resolve(s, t.path)
+        if not p.is_file():
+            raise tw.at("path").error(f"file not found: {p}")
+    size = t.size_m
+
+    def inside(w: _Where, xy, margin: float = 0.0) -> None:
+        if not all(margin <= v <= size - margin for v in xy[:2]):
+            raise w.error(f"{list(xy)} lies outside the world [0, {size}] m (margin {margin} m)")
+
+    ids = set()
+    for i, f in enumerate(s.world.fires):
+        fw = where.at("world").at("fires").at(i)
+        if f.id in ids:
+            raise fw.at("id").error(f"duplicate id {f.id!r}")
+        ids.add(f.id)
+        inside(fw.at("position_m"), f.position_m, 5.0)
+        _positive(fw.at("diameter_m"), f.diameter_m)
+        _positive(fw.at("start_s"), f.start_s, allow_zero=True)
+    from scenes import DistractorKind
+
+    kinds = {k.value for k in DistractorKind}
+    for i, d in enumerate(s.world.distractors):
+        dw = where.at("world").at("distractors").at(i)
+        if d.kind not in kinds:
+            raise dw.at("kind").error(
+                f"unknown kind {d.kind!r} (known: {', '.join(sorted(kinds))})"
+            )
+        if d.id in ids:
+            raise dw.at("id").error(f"duplicate id {d.id!r}")
+        ids.add(d.id)
+        inside(dw.at("position_m"), d.position_m, 5.0)
+        if d.size_m is not None:
+            _positive(dw.at("size_m"), d.size_m)
+    sun = where.at("world").at("sun")
+    if not 0.0 < s.world.sun.elevation_deg <= 90.0:
+        raise sun.at("elevation_deg").error(f"must be in (0, 90], got {s.world.sun.elevation_deg}")
+    _positive(sun.at("irradiance_w_m2"), s.world.sun.irradiance_w_m2, allow_zero=True)
+    _positive(sun.at("air_temperature_k"), s.world.sun.air_temperature_k)
+    c = s.world.clutter
+    cw = where.at("world").at("clutter")
+    _positive(cw.at("density_scale"), c.density_scale, allow_zero=True)
+    for name in ("max_instances", "buildings", "road_vehicles"):
+        if getattr(c, name) < 0:
+            raise cw.at(name).error(f"must be >= 0, got {getattr(c, name)}")
+    # fleet
+    fw = where.at("fleet")
+    if not s.fleet:
+        raise fw.error("need at least one vehicle (a searcher)")
+    names = set()
+    for i, v in enumerate(s.fleet):
+        vw = fw.at(i)
+        if v.name in names:
+            raise vw.at("name").error(f"duplicate name {v.name!r}")
+        names.add(v.name)
+        inside(vw.at("start_m"), v.start_m, 1.0)
+        _positive(vw.at("navigation_scale"), v.navigation_scale, allow_zero=True)
+        _positive(vw.at("turbulence_sigma_m_s"), v.turbulence_sigma_m_s, allow_zero=True)
+        sw = vw.at("sensors")
+        if v.role == "searcher" and v.sensors.uv is None:
+            raise sw.at("uv").error("a searcher needs its UV sensor")
+        if v.role == "confirmer" and v.sensors.ir is None and v.sensors.visual is None:
+            raise sw.error("a confirmer needs an ir or a visual camera")
+        if v.kind == "marvin" and (v.sensors.ir or v.sensors.visual):
+            raise sw.error("a marvin carries only the UV sensor (cameras need kind heliv)")
+        if v.kind == "heliv" and v.sensors.uv:
+            raise sw.at("uv").error("a heliv carries no UV sensor (it needs kind marvin)")
+        if v.sensors.uv:
+            u = v.sensors.uv
+            for name in ("rate_hz", "max_range_m"):
+                _positive(sw.at("uv").at(name), getattr(u, name))
+            for name in ("h_aperture_deg", "v_aperture_deg"):
+                a = getattr(u, name)
+                if not 0.0 < a < 180.0:
+                    raise sw.at("uv").at(name).error(f"must be in (0, 180), got {a}")
+        for cam in ("ir", "visual"):
+            spec = getattr(v.sensors, cam)
+            if spec is None:
+                continue
+            cwh = sw.at(cam)
+            _positive(cwh.at("rate_hz"), spec.rate_hz)
+            for name in ("width_px", "height_px"):
+                if not 16 <= getattr(spec, name) <= 1280:
+                    raise cwh.at(name).error(f"must be in [16, 1280], got {getattr(spec, name)}")
+            if not 0.0 < spec.hfov_deg < 180.0:
+                raise cwh.at("hfov_deg").error(f"must be in (0, 180), got {spec.hfov_deg}")
+            if not 1 <= spec.supersample <= 4:
+                raise cwh.at("supersample").error(f"must be in [1, 4], got {spec.supersample}")
+    roles = [v.role for v in s.fleet]
+    if roles.count("searcher") != 1:
+        raise fw.error(f"need exactly one searcher, got {roles.count('searcher')}")
+    if roles.count("confirmer") > 1:
+        raise fw.error(f"at most one confirmer, got {roles.count('confirmer')}")
+    # mission
+    mw = where.at("mission")
+    m = s.mission
+    x0, x1, y0, y1 = m.search_area_m
+    if not (x0 < x1 and y0 < y1):
+        raise mw.at("search_area_m").error(
+            f"need x_min < x_max and y_min < y_max, got {list(m.search_area_m)}"
+        )
+    if not (0.0 <= x0 and x1 <= size and 0.0 <= y0 and y1 <= size):
+        raise mw.at("search_area_m").error(
+            f"{list(m.search_area_m)} leaves the world [0, {size}] m"
+        )
+    for name in ("spacing_m", "altitude_agl_m", "speed_m_s"):
+        _positive(mw.at(name), getattr(m, name))
+    d = m.dispatch
+    dw = mw.at("dispatch")
+    for name in (
+        "orbit_radius_m",
+        "orbit_altitude_m",
+        "orbit_speed_m_s",
+        "transit_speed_m_s",
+        "turns",
+    ):
+        _positive(dw.at(name), getattr(d, name))
+    # network
+    nw = where.at("network")
+    _positive(nw.at("latency_s"), s.network.latency_s, allow_zero=True)
+    _positive(nw.at("jitter_s"), s.network.jitter_s, allow_zero=True)
+    _probability(nw.at("loss"), s.network.loss)
+    # fuser
+    uw = where.at("fuser")
+    u = s.fuser
+    _positive(uw.at("resolution_m"), u.resolution_m)
+    if not 0.0 < u.prior < 1.0:
+        raise uw.at("prior").error(f"must be in (0, 1), got {u.prior}")
+    for name in ("alarm_threshold", "confirm_probability"):
+        if not 0.0 < getattr(u, name) < 1.0:
+            raise uw.at(name).error(f"must be in (0, 1), got {getattr(u, name)}")
+    _positive(uw.at("alarm_period_s"), u.alarm_period_s)
+    if u.confirm_evaluations < 1:
+        raise uw.at("confirm_evaluations").error(f"must be >= 1, got {u.confirm_evaluations}")
+    _positive(uw.at("gate_m"), u.gate_m, allow_zero=True)
+    if u.uv_pose_samples < 0:
+        raise uw.at("uv_pose_samples").error(f"must be >= 0, got {u.uv_pose_samples}")
+    if u.spread is not None:
+        _positive(uw.at("spread").at("rate_of_spread_m_s"), u.spread.rate_of_spread_m_s)
+    if u.calibration is not None and not resolve(s, u.calibration).is_file():
+        raise uw.at("calibration").error(f"file not found: {resolve(s, u.calibration)}")
+    for name in ("fuser", "segmenter"):
+        path = getattr(u, name)
+        if path is not None and (path.count(":") != 1 or not all(path.split(":"))):
+            raise uw.at(name).error(f"need an import path 'package.module:Name', got {path!r}")
+    if (x1 - x0) / u.resolution_m * (y1 - y0) / u.resolution_m > 4_000_000:
+        raise uw.at("resolution_m").error("the grid over the search area exceeds 4 million cells")
+    ew = where.at("expect")
+    for key, (lo, hi) in s.expect.items():
+        if lo is not None and hi is not None and lo > hi:
+            raise ew.at(key).error(f"lower bound {lo} above upper bound {hi}")
+
+
+def resolve(s: Scenario, path: str) -> Path:
+    """A path from the scenario file, relative to the file's folder."""
+    p = Path(path)
+    if not p.is_absolute() and s.source:
+        p = Path(s.source).parent / p
+    return p
+
+
+def scenario_from_dict(data: Any, *, source: str = "<scenario>", quick: bool = False) -> Scenario:
+    """Validate a parsed scenario mapping (``quick`` merges its ``quick:`` overrides first)."""
+    where = _Where(source)
+    if not isinstance(data, dict):
+        raise where.error(f"need a mapping at the top level, got {type(data).__name__}")
+    data = dict(data)
+    overrides = data.pop("quick", None)
+    if overrides is not None and not isinstance(overrides, dict):
+        raise where.at("quick").error(
+            f"need a mapping of overrides, got {type(overrides).__name__}"
+        )
+    if quick and overrides:
+        data = _merge(data, overrides)
+    scenario = _build(Scenario, data, where)
+    scenario = dataclasses.replace(scenario, source=None if source.startswith("<") else source)
+    validate(scenario, where)
+    if overrides and not quick:  # the overrides must make a valid scenario too
+        scenario_from_dict({**data, **{"quick": overrides}}, source=source, quick=True)
+    return scenario
+
+
+def load_scenario(path: str | Path, *, quick: bool = False) -> Scenario:
+    """Read and validate a scenario file (YAML).
+
+    Raises:
+        ScenarioError: naming the file, the field path and the reason.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError(f"{p}: scenario file not found")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{p}: not valid YAML: {exc}") from None
+    return scenario_from_dict(data, source=str(p), quick=quick)
+
+
+def with_overrides(s: Scenario, assignments: dict[str, Any]) -> Scenario:
+    """A copy with dotted-path fields replaced (``mission.spacing_m=30``), revalidated.
+
+    Used by ``firebench sweep --param``; list items are addressed as ``fleet.0.navigation_scale``.
+    """
+    data = _lists(dataclasses.asdict(s))
+    data.pop("source")
+    for key, value in assignments.items():
+        node = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            if isinstance(node, list):
+                node = node[int(part)] if part.isdigit() and int(part) < len(node) else None
+            else:
+                node = node.get(part) if isinstance(node, dict) else None
+            if node is None:
+                raise ScenarioError(f"{s.source or s.name}: --param {key}: no field {part!r}")
+        last = parts[-1]
+        if isinstance(node, list) and last.isdigit() and int(last) < len(node):
+            node[int(last)] = value
+        elif isinstance(node, dict) and last in node:
+            node[last] = value
+        else:
+            raise ScenarioError(f"{s.source or s.name}: --param {key}: no field {last!r}")
+    return scenario_from_dict(data, source=s.source or "<scenario>")
+
+
+def _lists(x: Any) -> Any:
+    """Tuples to lists (what YAML would have given)."""
+    if isinstance(x, dict):
+        return {k: _lists(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_lists(v) for v in x]
+    return x

@@ -1,0 +1,33 @@
+"""Every bundled scenario end to end in quick mode: render, sense, segment, fuse, score.
+
+Each run must meet the scenario's own expected bounds; the paper's experiment is also run
+twice to show that the same scenario and seed give the same metrics.
+"""
+
+import json
+
+import pytest
+
+from scenarios.runner import bundled, prepare, run_scenario
+from scenarios.scoring import MACHINE_DEPENDENT
+
+
+@pytest.mark.parametrize("name", sorted(bundled()))
+def test_bundled_scenario_meets_its_expected_bounds(name, gl_backend, tmp_path):
+    s = prepare(name, quick=True)
+    metrics, failures = run_scenario(s, tmp_path)
+    assert failures == [], failures
+    on_disk = json.loads((tmp_path / "metrics.json").read_text())
+    assert on_disk["scenario"] == name and on_disk["expectations"]["met"]
+    for f in ("report.html", "flight_paths.png", "grid_00.png"):
+        assert (tmp_path / f).stat().st_size > 0
+    assert metrics["sim_time_s"] > 0
+
+
+def test_same_seed_same_metrics(gl_backend):
+    s = prepare("paper_field_test", quick=True)
+    a, _ = run_scenario(s, None)
+    b, _ = run_scenario(s, None)
+    for key in MACHINE_DEPENDENT:
+        a.pop(key), b.pop(key)
+    assert a == b

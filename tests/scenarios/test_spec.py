@@ -1,0 +1,113 @@
+"""Scenario files: every bundled one loads; bad input names the file, the field and the reason."""
+
+import copy
+
+import pytest
+import yaml
+
+from scenarios.runner import bundled, find_scenario
+from scenarios.spec import ScenarioError, load_scenario, scenario_from_dict, with_overrides
+
+
+def _base():
+    return yaml.safe_load(bundled()["paper_field_test"].read_text())
+
+
+def test_every_bundled_scenario_loads_in_both_modes():
+    files = bundled()
+    assert "paper_field_test" in files
+    for name, path in files.items():
+        s = load_scenario(path)
+        q = load_scenario(path, quick=True)
+        assert s.name == q.name == name
+        assert s.expect, f"{name} states no expected bounds"
+        assert s.vehicle("searcher") is not None
+
+
+def test_quick_overrides_merge_into_the_file():
+    s = scenario_from_dict(_base(), source="x.yaml")
+    q = scenario_from_dict(_base(), source="x.yaml", quick=True)
+    assert q.mission.search_area_m != s.mission.search_area_m
+    assert q.mission.altitude_agl_m == s.mission.altitude_agl_m  # untouched fields stay
+
+
+@pytest.mark.parametrize(
+    ("edit", "path", "reason"),
+    [
+        (
+            lambda d: d["world"]["terrain"].update(colour="red"),
+            "world.terrain.colour",
+            "unknown key",
+        ),
+        (
+            lambda d: d["fleet"][0]["sensors"]["uv"].update(rate_hz="fast"),
+            r"fleet\[0\].sensors.uv.rate_hz",
+            "need a number",
+        ),
+        (
+            lambda d: d["fleet"][0]["sensors"]["uv"].update(rate_hz=-1),
+            r"fleet\[0\].sensors.uv.rate_hz",
+            "> 0",
+        ),
+        (lambda d: d["mission"].pop("search_area_m"), "mission.search_area_m", "required"),
+        (
+            lambda d: d["mission"].update(search_area_m=[0, 500, 0, 100]),
+            "mission.search_area_m",
+            "leaves the world",
+        ),
+        (
+            lambda d: d["world"]["fires"][0].update(position_m=[900, 10]),
+            r"world.fires\[0\].position_m",
+            "outside",
+        ),
+        (
+            lambda d: d["world"]["distractors"][0].update(kind="dragon"),
+            r"world.distractors\[0\].kind",
+            "unknown kind",
+        ),
+        (lambda d: d["network"].update(loss=1.5), "network.loss", r"\[0, 1\)"),
+        (
+            lambda d: d["fuser"].update(calibration="nope.json"),
+            "fuser.calibration",
+            "file not found",
+        ),
+        (lambda d: d["fuser"].update(fuser="no_colon"), "fuser.fuser", "import path"),
+        (lambda d: d["fleet"][1].update(kind="marvin"), r"fleet\[1\].sensors", "only the UV"),
+        (
+            lambda d: d["fleet"].append({**d["fleet"][0], "name": "m2"}),
+            "fleet",
+            "exactly one searcher",
+        ),
+        (lambda d: d["expect"].update({"grid.brier": [1, 0]}), "expect.grid.brier", "lower bound"),
+        (lambda d: d["quick"].update(duration_s=-5), "duration_s", "> 0"),
+    ],
+)
+def test_bad_fields_are_named_with_the_file(edit, path, reason):
+    data = copy.deepcopy(_base())
+    edit(data)
+    with pytest.raises(ScenarioError, match=rf"^bad\.yaml: {path}: .*{reason}"):
+        scenario_from_dict(data, source="bad.yaml")
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ScenarioError, match="not found"):
+        load_scenario(tmp_path / "none.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: [unclosed\n")
+    with pytest.raises(ScenarioError, match=r"bad\.yaml: not valid YAML"):
+        load_scenario(bad)
+    bad.write_text("- a list\n")
+    with pytest.raises(ScenarioError, match="mapping at the top level"):
+        load_scenario(bad)
+    with pytest.raises(ScenarioError, match=r"bundled: .*paper_field_test"):
+        find_scenario("no_such_scenario")
+
+
+def test_overrides_by_dotted_path_are_revalidated():
+    s = scenario_from_dict(_base(), source="x.yaml")
+    t = with_overrides(s, {"mission.spacing_m": 30.0, "fleet.0.navigation_scale": 2.0})
+    assert t.mission.spacing_m == 30.0 and t.fleet[0].navigation_scale == 2.0
+    with pytest.raises(ScenarioError, match="no field 'spacing'"):
+        with_overrides(s, {"mission.spacing": 1.0})
+    with pytest.raises(ScenarioError, match=r"mission\.spacing_m: must be > 0"):
+        with_overrides(s, {"mission.spacing_m": -1.0})
