@@ -8,11 +8,15 @@ command does the same on rendered worlds and writes ``calibration.json``
 
 **The reference set of views** (:class:`ReferenceSet`, the defaults are the documented set):
 
-* ``worlds`` seeded 240 m x 240 m fields (fractal terrain, 12 m relief, generated land cover
+* ``worlds`` (six) seeded 240 m x 240 m fields (fractal terrain, 12 m relief, generated land cover
   and clutter), each with ``fires_per_world`` static shrub fires of 1-3 m and, per world, the
   distractors of :data:`REFERENCE_DISTRACTORS` (three of most kinds, eight electric arcs, one
   asphalt pad, two orange vehicles: 29 per field, ~5.0 per hectare); UV readings and camera
-  views each run on their own copy of every world, the other vehicle parked out of view;
+  views each run on their own copy of every world, the other vehicle parked out of view.
+  Six fields, not three, because the IR false-alarm rate varies so much from field to field
+  (0, 0, 0, 8.7, 16.2 and 26.7 % on the six fields of seed 0: how hot a field's hottest
+  roofs, rocks and pads get decides it) that three fields measured 14.6-15.2 %; the 450
+  camera views and 900 UV readings are spread over the six;
 * camera views: HELIV placed at a slant range of 30-190 m from its target, looking down at
   25-70 deg; half the targets are a fire (within 3 m); of the others, half are a distractor
   and half a ground point, all at least ``clear_radius_m`` from every fire (a searcher flies
@@ -106,7 +110,7 @@ REFERENCE_DISTRACTORS = {kind: 3 for kind in DistractorKind} | {
 class ReferenceSet:
     """The reference set of views (module docstring); every field is in the report."""
 
-    worlds: int = 3
+    worlds: int = 6
     field_m: float = 240.0
     fires_per_world: int = 4
     fire_diameter_m: tuple[float, float] = (1.0, 3.0)
@@ -301,6 +305,7 @@ def run_calibration(
     streams = np.random.default_rng(seed).spawn(7)
     r_views, r_uv, r_ir, r_vis, r_uv_views = streams[:5]  # UV and camera views drawn apart
     ir_frames: list[tuple[np.ndarray, np.ndarray, float]] = []  # counts, truth mask, range
+    ir_world: list[int] = []  # the reference world of each IR frame (per-world figures)
     vis = OutcomeTally()
     uv = OutcomeTally()
     uv_curve: list[tuple[int, bool, float]] = []  # (max gate counts, fire in view, range)
@@ -370,6 +375,7 @@ def run_calibration(
                 if truth_vis.any():
                     rng_m = float(np.min(frame.depth_m[truth_vis]))
                 ir_frames.append((img.counts, truth_ir, rng_m))
+                ir_world.append(w)
                 vis.add_frame(bool(truth_vis.any()), bool(seg.any()), rng_m)
                 keep = ~_halo(truth_vis)
                 vis.add_pixels(seg[keep], truth_vis[keep])
@@ -412,6 +418,16 @@ def run_calibration(
             },
         },
     )
+    # per-world frame false-alarm rates: how much of the IR P_F is field-to-field variation
+    by_world = {}
+    for w in range(ref.worlds):
+        quiet = [
+            bool(segment_ir(c, threshold).any())
+            for (c, m, _), fw in zip(test, ir_world, strict=True)
+            if fw == w and not m.any()
+        ]
+        by_world[str(w)] = {"p_f": (sum(quiet) / len(quiet)) if quiet else None, "n": len(quiet)}
+    cal.meta["ir_p_f_by_world"] = by_world
     return CalibrationRun(cal, ref, threshold, time.perf_counter() - t_start)
 
 

@@ -90,6 +90,44 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from scenarios.spec import ScenarioError
+    from scenarios.sweep import parse_params, parse_seeds, run_sweep, write_sweep
+
+    try:
+        seeds = parse_seeds(args.seeds)
+        params = parse_params(args.param or [])
+        say = None if args.quiet else (lambda d, n: print(f"run {d}/{n} done", file=sys.stderr))
+        result = run_sweep(
+            args.scenario,
+            seeds,
+            params,
+            quick=args.quick,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            retries=args.retries,
+            progress=say,
+        )
+    except ScenarioError as exc:
+        print(f"firebench sweep: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out or f"out/sweep_{result['scenario']}")
+    write_sweep(result, out)
+    for row in result["table"]:
+        label = ", ".join(f"{k}={v}" for k, v in row["params"].items()) or "(scenario as is)"
+        print(f"\n{label}: {row['runs']} runs, {row['failed']} failed")
+        print(f"  {'metric':34} {'mean':>10} {'95% CI':>23} {'n':>4}")
+        for m, st in row["metrics"].items():
+            if st["mean"] is None:
+                continue
+            ci = "" if st["ci95"] is None else f"[{st['ci95'][0]:.4g}, {st['ci95'][1]:.4g}]"
+            print(f"  {m:34} {st['mean']:10.4g} {ci:>23} {st['n']:4d}")
+    for f in result["failures"]:
+        print(f"FAILED run: params {f['params']} seed {f['seed']}: {f['error']}", file=sys.stderr)
+    print(f"\nwrote {out}/sweep.json, sweep.csv, sweep.png")
+    return 1 if result["failures"] else 0
+
+
 def _list(args: argparse.Namespace) -> int:
     from scenarios.runner import bundled
     from scenarios.spec import load_scenario
@@ -315,6 +353,28 @@ def build_parser() -> argparse.ArgumentParser:
     reg.add_argument("--segmenter", metavar="MODULE:NAME", help="segmenter under test")
     reg.add_argument("--fuser", metavar="MODULE:NAME", help="fuser under test")
     reg.set_defaults(func=_regress)
+    sw = sub.add_parser(
+        "sweep",
+        help="many independent runs (seeds x parameter values) on Dask distributed; "
+        "means and 95%% confidence intervals per metric",
+    )
+    sw.add_argument("scenario", help="a bundled scenario's name or a YAML file")
+    sw.add_argument("--seeds", default="0:10", help="START:STOP or a comma list (default: 0:10)")
+    sw.add_argument(
+        "--param",
+        action="append",
+        metavar="KEY=V1,V2",
+        help="a dotted scenario field and its values (repeatable; all combinations run)",
+    )
+    sw.add_argument("--quick", action="store_true", help="quick mode for every run")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    sw.add_argument(
+        "--workers", type=int, default=2, help="local cluster worker processes (default: 2)"
+    )
+    sw.add_argument("--retries", type=int, default=1, help="retries of a failed run (default: 1)")
+    sw.add_argument("--out", help="output folder (default: out/sweep_<scenario>)")
+    sw.add_argument("--quiet", action="store_true", help="no progress messages")
+    sw.set_defaults(func=_sweep)
     return parser
 
 

@@ -80,7 +80,8 @@ from sensors.visual import DEFAULT_VISUAL, VisualCamera
 _TICK_S = 0.1
 _BURNING_K = 550.0  # an IR pixel whose hottest kinetic temperature reaches this sees flame
 REFERENCE_CALIBRATION = Path(__file__).parent / "data" / "calibration.json"
-_SNAPSHOT_FRAMES = 6  # sample sensor frames kept for the report
+_SNAPSHOT_FRAMES = 6  # sample sensor frames kept for the report, at least
+_SNAPSHOT_SPACING_S = 15.0  # this far apart in time
 # The cameras take frames once the confirmer is within this factor of the orbit's slant range:
 # on the orbit, not on the long oblique approach, where a flame's height parallax (1-2 m of
 # flame seen at 20 deg of depression lands 3-5 m behind its base on the ground) and the
@@ -101,17 +102,21 @@ def scenario_terrain(s: Scenario) -> Terrain:
         rng = np.random.default_rng([s.seed, 1])
         return fractal_terrain((n, n), t.resolution_m, t.relief_m, t.roughness, rng, origin)
     if t.source == "jacksboro":
-        full = jacksboro_terrain(t.resolution_m)
-        c0 = round(t.window_origin_m[0] / t.resolution_m)
-        r0 = round(t.window_origin_m[1] / t.resolution_m)
-        z = full.elevation_m[r0 : r0 + n, c0 : c0 + n]
-        if z.shape != (n, n):
+        # the real DEM at its native 74 m spacing, sampled bilinearly on the window's lattice
+        # (resampling all 30 km at 2 m would take 2 GB)
+        full = jacksboro_terrain()
+        x0, y0 = full.extent_m[0], full.extent_m[2]
+        xs = x0 + t.window_origin_m[0] + np.arange(n) * t.resolution_m
+        ys = y0 + t.window_origin_m[1] + np.arange(n) * t.resolution_m
+        ex = full.extent_m
+        if xs[-1] > ex[1] - full.resolution_m / 2 or ys[-1] > ex[3] - full.resolution_m / 2:
             raise ScenarioError(
                 f"{s.source}: world.terrain.window_origin_m: {list(t.window_origin_m)} + "
-                f"{t.size_m} m leaves the Jacksboro DEM "
-                f"({full.elevation_m.shape[1] * t.resolution_m:.0f}"
-                f" x {full.elevation_m.shape[0] * t.resolution_m:.0f} m at {t.resolution_m} m)"
+                f"{t.size_m} m leaves the Jacksboro DEM ({ex[1] - ex[0]:.0f} x "
+                f"{ex[3] - ex[2]:.0f} m)"
             )
+        xy = np.stack(np.meshgrid(xs, ys), axis=-1)
+        z = full.elevation_at(xy.reshape(-1, 2)).reshape(n, n)
         return Terrain(z - z.min(), t.resolution_m, origin)
     dem = load_dem(resolve(s, t.path), resolution_m=t.resolution_m, origin_m=origin)
     if dem.elevation_m.shape[0] < n or dem.elevation_m.shape[1] < n:
@@ -323,7 +328,11 @@ def _segmenter_threshold(s: Scenario) -> int | None:
 
 
 def make_plugins(
-    s: Scenario, geometry: GridGeometry, segmenter: str | None = None, fuser: str | None = None
+    s: Scenario,
+    geometry: GridGeometry,
+    segmenter: str | None = None,
+    fuser: str | None = None,
+    rng: np.random.Generator | None = None,
 ) -> tuple[Segmenter, Fuser, dict]:
     """The segmenter and fuser of a scenario (or the given import paths), and the models."""
     models = fusion_models(resolve(s, s.fuser.calibration) if s.fuser.calibration else None)
@@ -341,7 +350,8 @@ def make_plugins(
     seg_cls = load_plugin(seg_path, Segmenter) if seg_path else ThresholdSegmenter
     fus_cls = load_plugin(fus_path, Fuser) if fus_path else GridFuser
     seg = seg_cls(ir_threshold_counts=_segmenter_threshold(s))
-    fus = fus_cls(geometry=geometry, spec=s.fuser, models=models)
+    rng = rng if rng is not None else np.random.default_rng([s.seed, 5])
+    fus = fus_cls(geometry=geometry, spec=s.fuser, models=models, rng=rng)
     return seg, fus, models
 
 
@@ -651,7 +661,8 @@ def _camera_frames(
         )
         net.send(t, msg)
         last_frame["display"] = display
-        if len(log.frames) < _SNAPSHOT_FRAMES and (truth.any() or len(log.frames) < 2):
+        spaced = not log.frames or t - log.frames[-1]["time_s"] >= _SNAPSHOT_SPACING_S
+        if len(log.frames) < _SNAPSHOT_FRAMES and spaced:
             log.frames.append(
                 {"time_s": t, "sensor": cam, "image": display, "mask": mask, "truth": truth}
             )

@@ -37,7 +37,7 @@ mission:
   spacing_m: 20
   altitude_agl_m: 30
   speed_m_s: 8
-  dispatch: {policy: oldest, orbit_radius_m: 50, orbit_altitude_m: 45, orbit_speed_m_s: 6}
+  dispatch: {policy: oldest, orbit_radius_m: 30, orbit_altitude_m: 60, orbit_speed_m_s: 5}
 network: {latency_s: 0.1, jitter_s: 0.02, loss: 0.0}
 fuser:
   resolution_m: 1.0

@@ -15,8 +15,9 @@ keywords may be ignored):
   on consecutive frames of one camera and may keep state (flicker); ``reset()`` is called when
   the camera starts viewing a new alarm.
 
-**Fuser** (constructed as ``Name(geometry=GridGeometry, spec=FuserSpec, models=dict)``, with
-``models`` the fuser's sensor models ``{"uv", "ir", "visual"}``):
+**Fuser** (constructed as ``Name(geometry=GridGeometry, spec=FuserSpec, models=dict,
+rng=numpy.random.Generator)``, with ``models`` the fuser's sensor models ``{"uv", "ir",
+"visual"}`` and ``rng`` its own seeded stream, e.g. for eq. (7)'s pose samples):
 
 * ``apply(reading)``: a :class:`fusion.FireSensorReading` or :class:`fusion.CameraReading`,
   delivered in time-stamp order;
@@ -104,8 +105,16 @@ class ThresholdSegmenter:
 class GridFuser:
     """The paper's grid (:class:`fusion.FireGrid`) and alarm tracker behind the protocol."""
 
-    def __init__(self, geometry: GridGeometry, spec: Any, models: dict, **_: Any) -> None:
+    def __init__(
+        self,
+        geometry: GridGeometry,
+        spec: Any,
+        models: dict,
+        rng: np.random.Generator | None = None,
+        **_: Any,
+    ) -> None:
         """A grid at the spec's prior, with its transition model and alarm tracker."""
+        self.rng = rng if rng is not None else np.random.default_rng(0)
         spread = (
             None
             if spec.spread is None
@@ -127,7 +136,7 @@ class GridFuser:
         """Bayes' update of the grid with one reading (eqs. 1-4)."""
         if reading.time_s < self.grid.time_s:  # late but within the network's window
             reading = _retimed(reading, self.grid.time_s)
-        self.grid.apply(reading)
+        self.grid.apply(reading, self.rng)
 
     def advance_to(self, time_s: float) -> None:
         """Predict to ``time_s`` (eq. 5) and evaluate the alarms when due (section 3.4)."""

@@ -9,8 +9,8 @@ Pure functions of the :class:`scenarios.mission.MissionLog` (and, for the grid, 
 * **detection**: ``time_to_first_alarm_s`` (from the first ignition to the first alarm that
   matches a fire), ``time_to_confirm_s`` (to the first confirmation of such an alarm),
   ``final_error_m`` (largest error of the confirmed true alarms at the end),
-  ``false_alarms_raised``, ``false_alarms_discarded``, ``missed_fires`` (fires that burn at
-  the end with no confirmed alarm matched to them).
+  ``false_alarms_raised``, ``false_alarms_discarded``, ``false_alarms_confirmed``,
+  ``missed_fires`` (fires that burn at the end with no confirmed alarm matched to them).
 * **grid**: the final grid against the burning footprint (a cell is positive when it burns
   at all): the Brier score, the log loss, the area under the ROC curve (Mann-Whitney with
   mid-ranks for ties; null when every cell is of one class) and the expected calibration
@@ -201,6 +201,7 @@ def score(log) -> dict[str, Any]:
         "final_error_m": max(final_errors) if final_errors else None,
         "false_alarms_raised": len(false_alarms),
         "false_alarms_discarded": sum(a["status"] == "discarded" for a in false_alarms),
+        "false_alarms_confirmed": sum(a["status"] == "confirmed" for a in false_alarms),
         "missed_fires": len(missed),
         "missed_fire_ids": missed,
         "true_alarms_confirmed": len(confirmed),
@@ -232,7 +233,10 @@ def score(log) -> dict[str, Any]:
         "grid": grid_scores(log.final_probability, log.final_footprint),
         "sensors": sensors,
         "consistency": consistency,
-        "network": log.network,
+        "network": {
+            **log.network,
+            "loss_rate": rate(log.network.get("lost", 0), log.network.get("sent", 0)),
+        },
         "timings_s": {k: round(v, 3) for k, v in log.timings_s.items()},
     }
 

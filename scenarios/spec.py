@@ -39,14 +39,15 @@ class TerrainSpec:
 
     Attributes:
         source: ``fractal`` (seeded synthesis), ``jacksboro`` (the real USGS DEM in
-            matplotlib's sample data, resampled to ``resolution_m`` and cropped to
-            ``size_m`` from ``window_origin_m``), or ``file`` (``path``: .npy/.npz/PNG/GeoTIFF).
+            matplotlib's sample data: a ``size_m`` window from ``window_origin_m``, sampled
+            bilinearly at ``resolution_m``), or ``file`` (``path``: .npy/.npz/PNG/GeoTIFF).
         size_m: side of the square world, metres.
         resolution_m: DEM spacing, metres (the heightfield's vertex spacing: rendering cost
             grows with its square; 2 m over 400 m is 201 x 201 vertices).
         relief_m: fractal relief (highest minus lowest point), metres.
         roughness: fractal roughness in (0, 1) (``1 - Hurst exponent``).
-        window_origin_m: jacksboro: south-west corner of the crop in the resampled DEM, metres.
+        window_origin_m: jacksboro: south-west corner of the window from the DEM's own, metres
+            (the DEM spans about 30 km x 32 km at 74 m spacing).
         path: file: the DEM file, relative to the scenario file.
     """
 
@@ -55,7 +56,7 @@ class TerrainSpec:
     resolution_m: float = 2.0
     relief_m: float = 15.0
     roughness: float = 0.3
-    window_origin_m: tuple[float, float] = (1500.0, 1500.0)
+    window_origin_m: tuple[float, float] = (23900.0, 18320.0)
     path: str | None = None
 
 
@@ -210,6 +211,14 @@ class VehicleSpec:
 class DispatchSpec:
     """How the confirmer serves alarms.
 
+    The default orbit (30 m radius, 60 m above the alarm: 63 deg of depression, 67 m slant
+    range) is steep on purpose. A camera's error in height moves where a pixel's ray meets the
+    ground by ``dz / tan(depression)`` along the line of sight, and a flame's height moves its
+    image the same way; both shifts point away from the camera, so on a shallow orbit they
+    smear the evidence around a ring about the fire and pull its centre down. Measured on
+    two_fires: at 42 deg (50 m radius, 45 m up) a 2.3 m GPS height error made the IR views
+    discard both true alarms; at 63 deg both were confirmed within 1.7 m.
+
     Attributes:
         policy: ``oldest`` (first raised first) or ``nearest`` (closest to the confirmer).
         orbit_radius_m: radius of the viewing orbit around an alarm, metres.
@@ -221,9 +230,9 @@ class DispatchSpec:
     """
 
     policy: Literal["oldest", "nearest"] = "oldest"
-    orbit_radius_m: float = 60.0
-    orbit_altitude_m: float = 50.0
-    orbit_speed_m_s: float = 6.0
+    orbit_radius_m: float = 30.0
+    orbit_altitude_m: float = 60.0
+    orbit_speed_m_s: float = 5.0
     transit_speed_m_s: float = 10.0
     turns: float = 1.0
     monitor: bool = True

@@ -6,6 +6,7 @@ twice to show that the same scenario and seed give the same metrics.
 
 import json
 
+import numpy as np
 import pytest
 
 from scenarios.runner import bundled, prepare, run_scenario
@@ -24,10 +25,21 @@ def test_bundled_scenario_meets_its_expected_bounds(name, gl_backend, tmp_path):
     assert metrics["sim_time_s"] > 0
 
 
-def test_same_seed_same_metrics(gl_backend):
+def test_same_seed_same_metrics_and_the_dataset_export(gl_backend, tmp_path):
+    """Twice the same run (the second exporting the dataset, which draws nothing random)."""
     s = prepare("paper_field_test", quick=True)
     a, _ = run_scenario(s, None)
-    b, _ = run_scenario(s, None)
+    b, _ = run_scenario(s, tmp_path, dataset=True, report=False)
     for key in MACHINE_DEPENDENT:
         a.pop(key), b.pop(key)
     assert a == b
+    index = json.loads((tmp_path / "dataset" / "index.json").read_text())
+    frames = index["frames"]
+    assert len(frames) == a["sensors"]["ir"]["n_fire"] + a["sensors"]["ir"]["n_clear"]
+    first = frames[0]
+    arrays = np.load(tmp_path / "dataset" / first["arrays"])
+    k = first["intrinsics"]
+    assert arrays["truth"].shape == arrays["depth_m"].shape == (k["height"], k["width"])
+    assert arrays["raw"].dtype == np.uint16
+    assert np.asarray(first["pose_estimate"]["covariance"]).shape == (6, 6)
+    assert (tmp_path / "dataset" / first["mask"]).is_file()

@@ -1,0 +1,46 @@
+# A wind-driven spreading fire: the cellular automaton spreads it downwind (0.03 m/s on flat
+# ground, faster with the 4 m/s wind and upslope), and the fuser's transition model (eq. 5)
+# predicts the spread between readings. The confirmer keeps monitoring it.
+name: spreading_fire
+description: >
+  Wind-driven spreading fire. A 3 m fire ignites at t = 0 and spreads with a 4 m/s westerly;
+  the fuser predicts with its transition model between readings and the confirmer monitors
+  the fire. Expected: confirmed, its alarm within 6 m of the burning centre, the final grid
+  ranking burning cells above the rest (AUROC >= 0.8).
+seed: 4
+duration_s: 700
+world:
+  terrain: {source: fractal, size_m: 400, resolution_m: 2, relief_m: 8, roughness: 0.3}
+  fires:
+    - {id: grass, position_m: [190, 200], diameter_m: 3.0, spread: true}
+  wind_m_s: [4.0, 0.5]
+fleet:
+  - name: marvin
+    kind: marvin
+    role: searcher
+    start_m: [130, 130, 10]
+    sensors:
+      uv: {rate_hz: 1.0}
+  - name: heliv
+    kind: heliv
+    role: confirmer
+    start_m: [120, 120, 10]
+    sensors:
+      ir: {rate_hz: 1.0, width_px: 320, height_px: 240, hfov_deg: 45, supersample: 2}
+mission:
+  search_area_m: [140, 260, 140, 260]
+  spacing_m: 20
+  altitude_agl_m: 30
+  speed_m_s: 8
+  dispatch: {orbit_radius_m: 30, orbit_altitude_m: 60, orbit_speed_m_s: 5, turns: 2}
+fuser:
+  resolution_m: 1.0
+  prior: 0.01
+  alarm_period_s: 5.0
+  spread: {rate_of_spread_m_s: 0.03}
+expect:
+  detection.missed_fires: [0, 0]
+  detection.final_error_m: [0, 6]
+  grid.auroc: [0.8, null]
+quick:
+  mission: {search_area_m: [160, 240, 170, 230], spacing_m: 20}

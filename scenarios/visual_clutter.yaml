@@ -1,0 +1,50 @@
+# Visual clutter: fire-coloured objects (red roofs, orange vehicles, autumn foliage) around the
+# fire, seen by a confirmer with the visual camera only. Colour rules alone would flag them;
+# the flicker test (Phillips et al.) and the grid must not confirm them.
+name: visual_clutter
+description: >
+  Visual clutter. Red roofs, orange vehicles and autumn foliage stand 15-40 m around a 2.5 m
+  fire; the confirmer carries only the visual camera (colour rule plus flicker over a
+  10-frame buffer at 5 Hz). Expected: the fire confirmed within 4 m, no false alarm left
+  confirmed.
+seed: 2
+duration_s: 700
+world:
+  terrain: {source: fractal, size_m: 400, resolution_m: 2, relief_m: 10, roughness: 0.3}
+  fires:
+    - {id: shrub, position_m: [200, 200], diameter_m: 2.5}
+  distractors:
+    - {id: roof_a, kind: red_roof, position_m: [220, 210]}
+    - {id: roof_b, kind: red_roof, position_m: [180, 185]}
+    - {id: van_a, kind: orange_vehicle, position_m: [210, 180], yaw_deg: 30}
+    - {id: van_b, kind: orange_vehicle, position_m: [185, 220], yaw_deg: 100}
+    - {id: maple_a, kind: autumn_foliage, position_m: [225, 195]}
+    - {id: maple_b, kind: autumn_foliage, position_m: [175, 205]}
+fleet:
+  - name: marvin
+    kind: marvin
+    role: searcher
+    start_m: [130, 130, 10]
+    sensors:
+      uv: {rate_hz: 1.0}
+  - name: heliv
+    kind: heliv
+    role: confirmer
+    start_m: [120, 120, 10]
+    sensors:
+      visual: {rate_hz: 5.0, width_px: 320, height_px: 240, hfov_deg: 45}
+mission:
+  search_area_m: [140, 260, 140, 260]
+  spacing_m: 20
+  altitude_agl_m: 30
+  speed_m_s: 8
+  # a lower orbit than the default (42 deg of depression, not 63): the colour rule and the
+  # flicker test need the flames' side, which a steep view from above hardly sees
+  dispatch: {orbit_radius_m: 45, orbit_altitude_m: 40, orbit_speed_m_s: 5}
+fuser: {resolution_m: 1.0, prior: 0.01, alarm_period_s: 5.0}
+expect:
+  detection.missed_fires: [0, 0]
+  detection.false_alarms_confirmed: [0, 0]
+  detection.final_error_m: [0, 4]
+quick:
+  mission: {search_area_m: [160, 240, 170, 230], spacing_m: 20}
