@@ -57,6 +57,11 @@ def _run(args: argparse.Namespace) -> int:
     try:
         s = prepare(args.scenario, seed=args.seed, quick=args.quick)
         out = Path(args.out or f"out/{s.name}")
+        try:
+            snapshots = tuple(float(v) for v in (args.snapshots or "").split(",") if v)
+        except ValueError:
+            msg = f"--snapshots: need numbers T1,T2,..., got {args.snapshots!r}"
+            raise ScenarioError(msg) from None
         metrics, failures = run_scenario(
             s,
             out,
@@ -64,6 +69,7 @@ def _run(args: argparse.Namespace) -> int:
             fuser=args.fuser,
             dataset=args.dataset,
             progress=_progress(args.quiet),
+            snapshot_times_s=snapshots,
         )
     except (ScenarioError, PluginError) as exc:
         print(f"firebench run: {exc}", file=sys.stderr)
@@ -338,6 +344,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--dataset",
         action="store_true",
         help="also export every camera frame with its ground-truth mask, depth and poses",
+    )
+    run.add_argument(
+        "--snapshots", metavar="T1,T2", help="extra grid snapshot times, seconds (report)"
     )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)

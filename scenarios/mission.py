@@ -232,6 +232,7 @@ class Network:
         self.window_s = latency_s + 3.0 * jitter_s
         self.rng = rng
         self._queue: list[tuple[float, int, Any]] = []
+        self._held: list[tuple[float, Any]] = []  # arrived, waiting for the reorder window
         self._n = 0
         self.sent = self.lost = self.delivered = 0
 
@@ -250,7 +251,7 @@ class Network:
         arrived = []
         while self._queue and self._queue[0][0] <= now_s:
             arrived.append(heapq.heappop(self._queue)[2])
-        self._held = getattr(self, "_held", []) + arrived
+        self._held += arrived
         ready = [m for m in self._held if m[0] + self.window_s <= now_s]
         self._held = [m for m in self._held if m[0] + self.window_s > now_s]
         ready.sort(key=lambda m: m[0])
@@ -259,7 +260,7 @@ class Network:
 
     def flush(self) -> list[Any]:
         """Everything still in flight or held, in time-stamp order (end of the mission)."""
-        rest = [m[2] for m in self._queue] + getattr(self, "_held", [])
+        rest = [m[2] for m in self._queue] + self._held
         self._queue, self._held = [], []
         rest.sort(key=lambda m: m[0])
         self.delivered += len(rest)
@@ -382,403 +383,389 @@ def run_mission(
             confirmation or discard, and the end).
     """
     wall0 = time.perf_counter()
-    world = build_scenario_world(s)
-    geometry = grid_geometry(s, world)
-    seg, fus, models = make_plugins(s, geometry, segmenter, fuser)
-    log = MissionLog(s, geometry)
-    log.fire_starts = {f.id: f.start_s for f in s.world.fires}
-    streams = np.random.default_rng([s.seed, 4]).spawn(6)
-    r_net, r_uv, r_ir, r_vis, r_nav = streams[:5]
-    del r_nav  # the navigation errors are drawn inside the world (its own seeded streams)
-    net = Network(s.network.latency_s, s.network.jitter_s, s.network.loss, r_net)
-    searcher = s.vehicle("searcher")
-    confirmer_spec = s.vehicle("confirmer")
-    m = s.mission
+    mission = _Mission(s, segmenter, fuser, dataset)
+    try:
+        mission.run(progress, snapshot_times_s)
+    finally:
+        mission.close()
+    log = mission.log
+    log.wall_time_s = time.perf_counter() - wall0
+    log.timings_s["other"] += log.wall_time_s - sum(log.timings_s.values())
+    return log
 
-    # the searcher: from its start to the sweep, then the lawnmower
-    sweep = lawnmower(
-        m.search_area_m,
-        spacing_m=m.spacing_m,
-        altitude_m=m.altitude_agl_m,
-        speed_m_s=m.speed_m_s,
-        terrain=world.terrain,
-        heading=m.heading,
-    )
-    start = sweep.sample(0.0).position_m
-    sx, sy, _ = searcher.start_m
-    if math.hypot(start[0] - sx, start[1] - sy) > 1.0:
-        transit = waypoint_trajectory(
-            np.array([[sx, sy, searcher.start_m[2]], [start[0], start[1], m.altitude_agl_m]]),
+
+class _Mission:
+    """The state of one mission: world, fuser, network, the confirmer and what is recorded."""
+
+    def __init__(self, s: Scenario, segmenter: str | None, fuser: str | None, dataset: bool):
+        self.s = s
+        self.world = build_scenario_world(s)
+        self.geometry = grid_geometry(s, self.world)
+        self.seg, self.fus, self.models = make_plugins(s, self.geometry, segmenter, fuser)
+        self.log = MissionLog(s, self.geometry)
+        self.log.fire_starts = {f.id: f.start_s for f in s.world.fires}
+        self.dataset = dataset
+        # streams: network, UV tube, IR camera, visual camera (the navigation errors are drawn
+        # inside the world from its own seeded streams)
+        r_net, r_uv, r_ir, r_vis = np.random.default_rng([s.seed, 4]).spawn(4)
+        self.net = Network(s.network.latency_s, s.network.jitter_s, s.network.loss, r_net)
+        self.searcher = s.vehicle("searcher")
+        self.confirmer = s.vehicle("confirmer")
+        self.sweep_end_s = self._plan_sweep()
+        self.uv_detector = UVDetector(UVDetectorModel(), r_uv)
+        self.conf = _Confirmer(self.confirmer.name) if self.confirmer else None
+        self.renderers: dict[str, SceneRenderer] = {}
+        self.ir_cam: InfraredCamera | None = None
+        self.vis_cam: VisualCamera | None = None
+        self.rates = {"uv": self.searcher.sensors.uv.rate_hz}
+        if self.confirmer is not None:
+            sensors = self.confirmer.sensors
+            if sensors.ir is not None:
+                sp = sensors.ir
+                k_ir = CameraIntrinsics.from_hfov(sp.hfov_deg, sp.width_px, sp.height_px)
+                self.ir_cam = InfraredCamera(InfraredCameraModel(), k_ir, r_ir, sp.supersample)
+                kr = self.ir_cam.render_intrinsics
+                self.renderers["ir"] = SceneRenderer(self.world.model, kr.width_px, kr.height_px)
+                self.rates["ir"] = sp.rate_hz
+            if sensors.visual is not None:
+                k_vis = self.world.camera_intrinsics(self.confirmer.name, "visual")
+                self.vis_cam = VisualCamera(DEFAULT_VISUAL, k_vis, r_vis)
+                self.renderers["visual"] = SceneRenderer(
+                    self.world.model, k_vis.width_px, k_vis.height_px
+                )
+                self.rates["visual"] = sensors.visual.rate_hz
+        self.next_due = dict.fromkeys(self.rates, 0.0)
+        self.queue: list[int] = []
+        self.visits: dict[int, int] = {}
+        self.known_status: dict[int, str] = {}
+        self.last_display: np.ndarray | None = None
+
+    def close(self) -> None:
+        """Free the GL contexts."""
+        for r in self.renderers.values():
+            r.close()
+        self.renderers = {}
+
+    def _where(self) -> str:
+        return self.s.source or self.s.name
+
+    def _plan_sweep(self) -> float:
+        """The searcher's path: from its start to the sweep, then the lawnmower."""
+        m, searcher, world = self.s.mission, self.searcher, self.world
+        sweep = lawnmower(
+            m.search_area_m,
+            spacing_m=m.spacing_m,
+            altitude_m=m.altitude_agl_m,
             speed_m_s=m.speed_m_s,
             terrain=world.terrain,
+            heading=m.heading,
         )
-        sweep = chain(transit, sweep, max_gap_m=50.0)
-    try:
-        world.set_trajectory(searcher.name, sweep)
-    except ValueError as exc:
-        raise ScenarioError(f"{s.source or s.name}: mission: {exc}") from exc
-    sweep_end_s = sweep.duration_s
-    uv_detector = UVDetector(UVDetectorModel(), r_uv)
+        start = sweep.sample(0.0).position_m
+        sx, sy, sz = searcher.start_m
+        if math.hypot(start[0] - sx, start[1] - sy) > 1.0:
+            transit = waypoint_trajectory(
+                np.array([[sx, sy, sz], [start[0], start[1], m.altitude_agl_m]]),
+                speed_m_s=m.speed_m_s,
+                terrain=world.terrain,
+            )
+            sweep = chain(transit, sweep, max_gap_m=50.0)
+        try:
+            world.set_trajectory(searcher.name, sweep)
+        except ValueError as exc:
+            raise ScenarioError(f"{self._where()}: mission: {exc}") from exc
+        return sweep.duration_s
 
-    # the confirmer's cameras
-    conf = _Confirmer(confirmer_spec.name) if confirmer_spec else None
-    renderers: dict[str, SceneRenderer] = {}
-    ir_cam = vis_cam = None
-    if confirmer_spec is not None:
-        if confirmer_spec.sensors.ir is not None:
-            sp = confirmer_spec.sensors.ir
-            k_ir = CameraIntrinsics.from_hfov(sp.hfov_deg, sp.width_px, sp.height_px)
-            ir_cam = InfraredCamera(InfraredCameraModel(), k_ir, r_ir, sp.supersample)
-            kr = ir_cam.render_intrinsics
-            renderers["ir"] = SceneRenderer(world.model, kr.width_px, kr.height_px)
-        if confirmer_spec.sensors.visual is not None:
-            sp = confirmer_spec.sensors.visual
-            k_vis = world.camera_intrinsics(confirmer_spec.name, "visual")
-            vis_cam = VisualCamera(DEFAULT_VISUAL, k_vis, r_vis)
-            renderers["visual"] = SceneRenderer(world.model, k_vis.width_px, k_vis.height_px)
+    # ------------------------------------------------------------------------- the loop
 
-    rates = {"uv": searcher.sensors.uv.rate_hz}
-    if confirmer_spec is not None:
-        for cam in ("ir", "visual"):
-            spec = getattr(confirmer_spec.sensors, cam)
-            if spec is not None:
-                rates[cam] = spec.rate_hz
-    next_due = dict.fromkeys(rates, 0.0)
-    queue: list[int] = []
-    visits: dict[int, int] = {}
-    known_status: dict[int, str] = {}
-    last_frame: dict[str, Any] = {}
-    snapshot_at = sorted(snapshot_times_s)
-    swept = False
-    t = 0.0
-    next_progress = 1.0
-    uv_pose_cov_needed = s.fuser.uv_pose_samples > 0
-    try:
+    def run(self, progress, snapshot_times_s) -> None:
+        """Tick until the duration or until the mission is complete (module docstring)."""
+        s, log, fus, world, geometry = self.s, self.log, self.fus, self.world, self.geometry
+        snapshot_at = sorted(snapshot_times_s)
+        swept = False
+        t = 0.0
+        next_progress = 1.0
+        settle_s = s.fuser.alarm_period_s * (s.fuser.confirm_evaluations + 1)
         while t < s.duration_s - 1e-9:
             t_next = min(s.duration_s, round(t + _TICK_S, 6))
             t0 = time.perf_counter()
             world.advance_to(t_next)
             t0 = _clock(log, "physics", t0)
             t = t_next
-            # sensors
-            if t + 1e-9 >= next_due["uv"]:
-                next_due["uv"] += 1.0 / rates["uv"]
-                reading = uv_detector.read(world, searcher.name)
-                seen = any(
-                    c.source == "fire" and c.visible_fraction > 0 for c in reading.contributions
-                )
-                est = world.sensor_pose_estimate(searcher.name, "uv")
-                log.readings["uv"].append((t, bool(seen), bool(reading.detected)))
-                msg = FireSensorReading(
-                    t,
-                    bool(reading.detected),
-                    _pose(est),
-                    models["uv"],
-                    pose_covariance=est.covariance if uv_pose_cov_needed else None,
-                    pose_samples=s.fuser.uv_pose_samples,
-                    source=f"{searcher.name}/uv",
-                )
-                net.send(t, msg)
+            if t + 1e-9 >= self.next_due["uv"]:
+                self.next_due["uv"] += 1.0 / self.rates["uv"]
+                self._uv_reading(t)
                 t0 = _clock(log, "sensors", t0)
-            if conf is not None and conf.target_m is not None:
-                t0 = _camera_frames(
-                    s,
-                    world,
-                    log,
-                    conf,
-                    confirmer_spec,
-                    rates,
-                    next_due,
-                    t,
-                    renderers,
-                    ir_cam,
-                    vis_cam,
-                    seg,
-                    models,
-                    net,
-                    last_frame,
-                    dataset,
-                    t0,
-                )
-            # the fuser
-            for msg in net.receive(t):
+            if self.conf is not None and self.conf.target_m is not None:
+                t0 = self._camera_frames(t, t0)
+            for msg in self.net.receive(t):
                 fus.apply(msg)
-            fus.advance_to(max(0.0, t - net.window_s))
+            fus.advance_to(max(0.0, t - self.net.window_s))
             t0 = _clock(log, "fusion", t0)
             alarms = fus.alarms()
-            _record_status(log, fus, known_status, t, world, geometry)
-            if not swept and t >= sweep_end_s:
+            self._record_status(t)
+            if not swept and t >= self.sweep_end_s:
                 swept = True
-                log.snapshots.append(
-                    (t, "end of sweep", fus.probability(), world.burning_footprint(geometry))
-                )
+                self._snapshot(t, "end of sweep")
             while snapshot_at and t >= snapshot_at[0]:
-                log.snapshots.append(
-                    (
-                        t,
-                        f"t = {snapshot_at.pop(0):g} s",
-                        fus.probability(),
-                        world.burning_footprint(geometry),
-                    )
-                )
-            if conf is not None:
-                _dispatch(s, world, log, conf, confirmer_spec, alarms, queue, visits, t, seg)
-            _record_paths(s, world, log, t)
-            if len(log.video) == 0 or t - log.video[-1][0] >= 2.0 - 1e-9:
-                log.video.append((t, last_frame.get("display"), fus.probability()))
+                self._snapshot(t, f"t = {snapshot_at.pop(0):g} s")
+            if self.conf is not None:
+                self._dispatch(alarms, t)
+            self._record_paths(t)
+            if not log.video or t - log.video[-1][0] >= 2.0 - 1e-9:
+                log.video.append((t, self.last_display, fus.probability()))
             _clock(log, "other", t0)
             if progress is not None and t >= next_progress:
                 next_progress += 1.0
                 progress(t, s.duration_s)
-            done = (
-                swept
-                and not queue
-                and (conf is None or conf.alarm is None or conf.monitoring)
-                and not any(a.status.value == "raised" for a in alarms.values())
-                and (conf is None or all(visits.get(i, 0) for i, a in alarms.items() if a.live))
-            )
-            if done and t >= sweep_end_s + s.fuser.alarm_period_s * (
-                s.fuser.confirm_evaluations + 1
-            ):
+            if swept and t >= self.sweep_end_s + settle_s and self._complete(alarms):
                 break
-        for msg in net.flush():
+        for msg in self.net.flush():
             fus.apply(msg)
         fus.advance_to(t)
-        if hasattr(fus, "tracker"):
-            fus.tracker.update(fus.grid, force=True)
-        _record_status(log, fus, known_status, t, world, geometry)
-    finally:
-        for r in renderers.values():
-            r.close()
-    log.sim_time_s = t
-    log.final_probability = fus.probability()
-    log.final_footprint = world.burning_footprint(geometry)
-    log.snapshots.append((t, "end", log.final_probability, log.final_footprint))
-    log.alarms = fus.alarms()
-    log.network = {"sent": net.sent, "lost": net.lost, "delivered": net.delivered}
-    log.wall_time_s = time.perf_counter() - wall0
-    log.timings_s["other"] += log.wall_time_s - sum(log.timings_s.values())
-    return log
+        if callable(getattr(fus, "finish", None)):
+            fus.finish(t)
+        self._record_status(t)
+        log.sim_time_s = t
+        log.final_probability = fus.probability()
+        log.final_footprint = world.burning_footprint(geometry)
+        log.snapshots.append((t, "end", log.final_probability, log.final_footprint))
+        log.alarms = fus.alarms()
+        net = self.net
+        log.network = {"sent": net.sent, "lost": net.lost, "delivered": net.delivered}
 
-
-def _record_paths(s: Scenario, world, log: MissionLog, t: float) -> None:
-    for v in s.fleet:
-        path = log.paths.setdefault(v.name, [])
-        if not path or t - path[-1][0] >= 1.0 - 1e-9:
-            p = world.sensor_pose_true(v.name, "uv" if v.kind == "marvin" else "ir").position_m
-            path.append((t, float(p[0]), float(p[1]), float(p[2])))
-
-
-def _record_status(log, fus, known, t, world, geometry) -> None:
-    changed = False
-    for aid, a in fus.alarms().items():
-        st = a.status.value
-        if known.get(aid) != st:
-            known[aid] = st
-            log.status_changes.append((t, aid, st))
-            changed = True
-            if st in ("confirmed", "discarded"):
-                log.snapshots.append(
-                    (t, f"alarm {aid} {st}", fus.probability(), world.burning_footprint(geometry))
-                )
-    last = log.fire_truth[-1][0] if log.fire_truth else -1e9
-    if changed or t - last >= 1.0 - 1e-9:
-        truth = world.truth()
-        log.fire_truth.append(
-            (
-                t,
-                {
-                    f.fire_id: (np.asarray(f.centre_m, float).copy() if f.burning else None)
-                    for f in truth.fires
-                },
-            )
+    def _complete(self, alarms: dict) -> bool:
+        """Nothing left: no queue, the confirmer free, every live alarm viewed, none raised."""
+        conf = self.conf
+        if self.queue or any(a.status.value == "raised" for a in alarms.values()):
+            return False
+        if conf is None:
+            return True
+        return (conf.alarm is None or conf.monitoring) and all(
+            self.visits.get(i, 0) for i, a in alarms.items() if a.live
         )
 
+    def _snapshot(self, t: float, label: str) -> None:
+        self.log.snapshots.append(
+            (t, label, self.fus.probability(), self.world.burning_footprint(self.geometry))
+        )
 
-def _camera_frames(
-    s,
-    world,
-    log,
-    conf,
-    spec,
-    rates,
-    next_due,
-    t,
-    renderers,
-    ir_cam,
-    vis_cam,
-    seg,
-    models,
-    net,
-    last_frame,
-    dataset,
-    t0,
-):
-    """Take the confirmer's due camera frames of its current target (segmented, sent)."""
-    pose_true = world.sensor_pose_true(conf.name, "ir" if ir_cam else "visual").position_m
-    if np.linalg.norm(pose_true - conf.target_m) > _VIEW_RANGE_FACTOR * math.hypot(
-        s.mission.dispatch.orbit_radius_m, s.mission.dispatch.orbit_altitude_m
-    ):
-        return t0  # still in transit
-    for cam in ("ir", "visual"):
-        if cam not in renderers or t + 1e-9 < next_due[cam]:
-            continue
-        next_due[cam] = t + 1.0 / rates[cam]
-        if cam == "ir":
-            frame = world.render(
-                renderers["ir"], conf.name, "ir", rgb=False, depth=True, segmentation=True
-            )
-            t0 = _clock(log, "rendering", t0)
-            img = ir_cam.image_from_frame(world, frame, world.sensor_pose_true(conf.name, "ir"))
-            t0 = _clock(log, "sensors", t0)
-            mask = np.asarray(seg.segment_ir(img.counts), bool)
-            t0 = _clock(log, "segmentation", t0)
-            truth = img.temperature_k >= _BURNING_K
-            display = img.display
-            k = ir_cam.intrinsics
-        else:
-            frame = world.render(
-                renderers["visual"], conf.name, "visual", rgb=True, depth=True, segmentation=True
-            )
-            t0 = _clock(log, "rendering", t0)
-            rgb = vis_cam.capture(frame.rgb)
-            t0 = _clock(log, "sensors", t0)
-            mask = np.asarray(seg.segment_visual(rgb), bool)
-            t0 = _clock(log, "segmentation", t0)
-            truth = world.category_mask(frame.geom_id, "flame", "embers")
-            display = rgb
-            k = world.camera_intrinsics(conf.name, "visual")
-        est = world.sensor_pose_estimate(conf.name, cam)
-        log.readings[cam].append((t, bool(truth.any()), bool(mask.any())))
-        msg = CameraReading(
+    # ------------------------------------------------------------------------- sensors
+
+    def _uv_reading(self, t: float) -> None:
+        """One UV reading: ground truth logged, the decision sent with the pose estimate."""
+        s, world, name = self.s, self.world, self.searcher.name
+        reading = self.uv_detector.read(world, name)
+        seen = any(c.source == "fire" and c.visible_fraction > 0 for c in reading.contributions)
+        est = world.sensor_pose_estimate(name, "uv")
+        self.log.readings["uv"].append((t, bool(seen), bool(reading.detected)))
+        sampled = s.fuser.uv_pose_samples > 0
+        msg = FireSensorReading(
             t,
-            mask,
-            _pinhole(k),
+            bool(reading.detected),
             _pose(est),
-            est.covariance,
-            models[cam],
-            source=f"{conf.name}/{cam}",
+            self.models["uv"],
+            pose_covariance=est.covariance if sampled else None,
+            pose_samples=s.fuser.uv_pose_samples,
+            source=f"{name}/uv",
         )
-        net.send(t, msg)
-        last_frame["display"] = display
-        spaced = not log.frames or t - log.frames[-1]["time_s"] >= _SNAPSHOT_SPACING_S
-        if len(log.frames) < _SNAPSHOT_FRAMES and spaced:
-            log.frames.append(
-                {"time_s": t, "sensor": cam, "image": display, "mask": mask, "truth": truth}
-            )
-        if dataset:
-            true_pose = world.sensor_pose_true(conf.name, cam)
-            depth = frame.depth_m
-            if cam == "ir" and depth.shape != mask.shape:
-                ss = ir_cam.supersample
-                depth = depth.reshape(mask.shape[0], ss, mask.shape[1], ss).min(axis=(1, 3))
-            log.dataset.append(
-                {
-                    "time_s": t,
-                    "sensor": cam,
-                    "image": display,
-                    "raw": img.counts if cam == "ir" else rgb,
-                    "truth": truth,
-                    "depth_m": depth,
-                    "pose_true": true_pose,
-                    "pose_estimate": est,
-                    "intrinsics": k,
-                }
-            )
-        t0 = _clock(log, "other", t0)
-    return t0
+        self.net.send(t, msg)
 
+    def _camera_frames(self, t: float, t0: float) -> float:
+        """Take the confirmer's due camera frames of its current target (segmented, sent)."""
+        conf, world, log, d = self.conf, self.world, self.log, self.s.mission.dispatch
+        main = "ir" if self.ir_cam else "visual"
+        here = world.sensor_pose_true(conf.name, main).position_m
+        if np.linalg.norm(here - conf.target_m) > _VIEW_RANGE_FACTOR * math.hypot(
+            d.orbit_radius_m, d.orbit_altitude_m
+        ):
+            return t0  # still in transit
+        for cam in ("ir", "visual"):
+            if cam not in self.renderers or t + 1e-9 < self.next_due[cam]:
+                continue
+            self.next_due[cam] = t + 1.0 / self.rates[cam]
+            frame = world.render(
+                self.renderers[cam],
+                conf.name,
+                cam,
+                rgb=cam == "visual",
+                depth=True,
+                segmentation=True,
+            )
+            t0 = _clock(log, "rendering", t0)
+            if cam == "ir":
+                img = self.ir_cam.image_from_frame(
+                    world, frame, world.sensor_pose_true(conf.name, "ir")
+                )
+                raw, display = img.counts, img.display
+                t0 = _clock(log, "sensors", t0)
+                mask = np.asarray(self.seg.segment_ir(img.counts), bool)
+                truth = img.temperature_k >= _BURNING_K
+                k = self.ir_cam.intrinsics
+            else:
+                raw = display = self.vis_cam.capture(frame.rgb)
+                t0 = _clock(log, "sensors", t0)
+                mask = np.asarray(self.seg.segment_visual(display), bool)
+                truth = world.category_mask(frame.geom_id, "flame", "embers")
+                k = world.camera_intrinsics(conf.name, "visual")
+            t0 = _clock(log, "segmentation", t0)
+            est = world.sensor_pose_estimate(conf.name, cam)
+            log.readings[cam].append((t, bool(truth.any()), bool(mask.any())))
+            msg = CameraReading(
+                t,
+                mask,
+                _pinhole(k),
+                _pose(est),
+                est.covariance,
+                self.models[cam],
+                source=f"{conf.name}/{cam}",
+            )
+            self.net.send(t, msg)
+            self.last_display = display
+            spaced = not log.frames or t - log.frames[-1]["time_s"] >= _SNAPSHOT_SPACING_S
+            if len(log.frames) < _SNAPSHOT_FRAMES and spaced:
+                log.frames.append(
+                    {"time_s": t, "sensor": cam, "image": display, "mask": mask, "truth": truth}
+                )
+            if self.dataset:
+                depth = frame.depth_m
+                if depth.shape != mask.shape:  # the super-sampled IR render: nearest surface
+                    ss = depth.shape[0] // mask.shape[0]
+                    depth = depth.reshape(mask.shape[0], ss, mask.shape[1], ss).min(axis=(1, 3))
+                log.dataset.append(
+                    {
+                        "time_s": t,
+                        "sensor": cam,
+                        "image": display,
+                        "raw": raw,
+                        "truth": truth,
+                        "depth_m": depth,
+                        "pose_true": world.sensor_pose_true(conf.name, cam),
+                        "pose_estimate": est,
+                        "intrinsics": k,
+                    }
+                )
+            t0 = _clock(log, "other", t0)
+        return t0
 
-def _dispatch(s, world, log, conf, spec, alarms, queue, visits, t, seg) -> None:
-    """Queue new alarms; send the confirmer to the next one when it is free."""
-    d = s.mission.dispatch
-    # every live alarm is viewed once, even one the UV readings alone confirmed (a steady UV
-    # false source does that): only the cameras can tell it from a fire; one still raised
-    # after its visit is viewed once more
-    for aid, a in sorted(alarms.items()):
-        n = visits.get(aid, 0)
-        wanted = a.live and (n == 0 or (n == 1 and a.status.value == "raised"))
-        if wanted and aid not in queue and aid != conf.alarm:
-            queue.append(aid)
-    queue[:] = [q for q in queue if alarms[q].live]
-    current = alarms.get(conf.alarm) if conf.alarm is not None else None
-    finished = t >= conf.busy_until_s
-    if (
-        current is not None
-        and not conf.monitoring
-        and current.status.value != "raised"
-        and not finished
-    ):
-        finished = False  # finish the orbit: the views keep localising the alarm
-    if not finished:
-        return
-    if conf.alarm is not None:
-        log.visits.append((t, conf.alarm, "left"))
-    if not queue:
-        confirmed = [a for a in alarms.values() if a.status.value == "confirmed"]
-        if d.monitor and confirmed:
-            target = max(confirmed, key=lambda a: a.raised_s)
-            _fly_orbit(s, world, log, conf, target, t, seg, monitoring=True)
+    # ------------------------------------------------------------------------- dispatch
+
+    def _dispatch(self, alarms: dict, t: float) -> None:
+        """Queue new alarms; send the confirmer to the next one when its orbit is flown."""
+        conf, queue, visits = self.conf, self.queue, self.visits
+        # every live alarm is viewed once, even one the UV readings alone confirmed (a steady
+        # UV false source does that): only the cameras can tell it from a fire; one still
+        # raised after its visit is viewed once more
+        for aid, a in sorted(alarms.items()):
+            n = visits.get(aid, 0)
+            wanted = a.live and (n == 0 or (n == 1 and a.status.value == "raised"))
+            if wanted and aid not in queue and aid != conf.alarm:
+                queue.append(aid)
+        queue[:] = [q for q in queue if alarms[q].live]
+        if t < conf.busy_until_s:
+            return  # the orbit is flown to its end: every view keeps localising the alarm
+        if conf.alarm is not None:
+            self.log.visits.append((t, conf.alarm, "left"))
+        if not queue:
+            confirmed = [a for a in alarms.values() if a.status.value == "confirmed"]
+            if self.s.mission.dispatch.monitor and confirmed:
+                self._fly_orbit(max(confirmed, key=lambda a: a.raised_s), t, monitoring=True)
+            else:
+                conf.alarm, conf.target_m, conf.monitoring = None, None, False
+            return
+        if self.s.mission.dispatch.policy == "nearest":
+            here = self._confirmer_position()
+            queue.sort(key=lambda q: float(np.hypot(*(alarms[q].region.mean_m[:2] - here[:2]))))
+        aid = queue.pop(0)
+        visits[aid] = visits.get(aid, 0) + 1
+        self._fly_orbit(alarms[aid], t, monitoring=False)
+
+    def _confirmer_position(self) -> np.ndarray:
+        main = "ir" if self.confirmer.sensors.ir else "visual"
+        return self.world.sensor_pose_true(self.conf.name, main).position_m
+
+    def _fly_orbit(self, alarm, t: float, *, monitoring: bool) -> None:
+        """Orbit an alarm with the gimbal on it (the orbit kept inside the terrain)."""
+        d, world, conf = self.s.mission.dispatch, self.world, self.conf
+        centre = np.asarray(alarm.region.mean_m, float).copy()
+        centre[2] = float(world.terrain.elevation_at(centre[None, :2])[0])
+        here = self._confirmer_position()
+        x0, x1, y0, y1 = world.terrain.extent_m
+        r = d.orbit_radius_m
+        cx = float(np.clip(centre[0], x0 + r + 5.0, x1 - r - 5.0))
+        cy = float(np.clip(centre[1], y0 + r + 5.0, y1 - r - 5.0))
+        orbit_centre = np.array([cx, cy, centre[2]])
+        # enter the circle from where the confirmer is, or (when inside it) from a point
+        # outside along the same bearing; a hover bridge (scenes.chain) joins its position
+        away = here[:2] - orbit_centre[:2]
+        dist = float(np.hypot(*away))
+        if dist <= r * 1.2:
+            away = away / dist if dist > 1e-6 else np.array([1.0, 0.0])
+            entry = orbit_centre[:2] + 1.3 * r * away
+            entry = np.clip(entry, [x0 + 2.0, y0 + 2.0], [x1 - 2.0, y1 - 2.0])
         else:
-            conf.alarm, conf.target_m, conf.monitoring = None, None, False
-        return
-    here = world.sensor_pose_true(conf.name, "ir" if spec.sensors.ir else "visual").position_m
-    if d.policy == "nearest":
-        queue.sort(key=lambda q: float(np.hypot(*(alarms[q].region.mean_m[:2] - here[:2]))))
-    aid = queue.pop(0)
-    visits[aid] = visits.get(aid, 0) + 1
-    _fly_orbit(s, world, log, conf, alarms[aid], t, seg, monitoring=False)
+            entry = here[:2]
+        try:
+            circle = orbit(
+                orbit_centre,
+                radius_m=r,
+                altitude_m=centre[2] + d.orbit_altitude_m,
+                speed_m_s=d.orbit_speed_m_s,
+                turns=d.turns,
+                terrain=world.terrain,
+                altitude_mode="absolute",
+                entry_from_m=entry,
+            )
+            stub = waypoint_trajectory(
+                np.array([here, here + np.array([0.5, 0.0, 0.0])]),
+                speed_m_s=1.0,
+                altitude_mode="absolute",
+            )
+            traj = chain(stub, circle, max_gap_m=2000.0)
+            world.set_trajectory(conf.name, traj)
+        except ValueError as exc:
+            raise ScenarioError(
+                f"{self._where()}: mission.dispatch: alarm {alarm.id}: {exc}"
+            ) from exc
+        world.point_gimbal(conf.name, centre)
+        self.seg.reset()
+        conf.alarm, conf.target_m, conf.monitoring = alarm.id, centre, monitoring
+        conf.busy_until_s = t + traj.duration_s
+        self.log.visits.append((t, alarm.id, "monitor" if monitoring else "dispatched"))
 
+    # ------------------------------------------------------------------------- records
 
-def _fly_orbit(s, world, log, conf, alarm, t, seg, *, monitoring: bool) -> None:
-    d = s.mission.dispatch
-    centre = np.asarray(alarm.region.mean_m, float).copy()
-    centre[2] = float(world.terrain.elevation_at(centre[None, :2])[0])
-    here = world.sensor_pose_true(
-        conf.name, "ir" if s.vehicle("confirmer").sensors.ir else "visual"
-    ).position_m
-    x0, x1, y0, y1 = world.terrain.extent_m
-    r = d.orbit_radius_m
-    cx = float(np.clip(centre[0], x0 + r + 5.0, x1 - r - 5.0))
-    cy = float(np.clip(centre[1], y0 + r + 5.0, y1 - r - 5.0))
-    orbit_centre = np.array([cx, cy, centre[2]])
-    # enter the circle from where the confirmer is, or (when inside it) from a point outside
-    # along the same bearing; a hover bridge (scenes.chain) joins the confirmer's position
-    away = here[:2] - orbit_centre[:2]
-    dist = float(np.hypot(*away))
-    if dist <= r * 1.2:
-        away = away / dist if dist > 1e-6 else np.array([1.0, 0.0])
-        entry = orbit_centre[:2] + 1.3 * r * away
-        entry = np.clip(entry, [x0 + 2.0, y0 + 2.0], [x1 - 2.0, y1 - 2.0])
-    else:
-        entry = here[:2]
-    try:
-        circle = orbit(
-            orbit_centre,
-            radius_m=r,
-            altitude_m=centre[2] + d.orbit_altitude_m,
-            speed_m_s=d.orbit_speed_m_s,
-            turns=d.turns,
-            terrain=world.terrain,
-            altitude_mode="absolute",
-            entry_from_m=entry,
-        )
-        stub = waypoint_trajectory(
-            np.array([here, here + np.array([0.5, 0.0, 0.0])]),
-            speed_m_s=1.0,
-            altitude_mode="absolute",
-        )
-        traj = chain(stub, circle, max_gap_m=2000.0)
-        world.set_trajectory(conf.name, traj)
-    except ValueError as exc:
-        raise ScenarioError(
-            f"{s.source or s.name}: mission.dispatch: alarm {alarm.id}: {exc}"
-        ) from exc
-    world.point_gimbal(conf.name, centre)
-    seg.reset()
-    conf.alarm, conf.target_m, conf.monitoring = alarm.id, centre, monitoring
-    conf.busy_until_s = t + traj.duration_s
-    log.visits.append((t, alarm.id, "monitor" if monitoring else "dispatched"))
+    def _record_paths(self, t: float) -> None:
+        for v in self.s.fleet:
+            path = self.log.paths.setdefault(v.name, [])
+            if not path or t - path[-1][0] >= 1.0 - 1e-9:
+                sensor = "uv" if v.kind == "marvin" else "ir"
+                p = self.world.sensor_pose_true(v.name, sensor).position_m
+                path.append((t, float(p[0]), float(p[1]), float(p[2])))
+
+    def _record_status(self, t: float) -> None:
+        """Alarm status changes (with a grid snapshot at each decision) and the fire truth."""
+        log, known = self.log, self.known_status
+        changed = False
+        for aid, a in self.fus.alarms().items():
+            st = a.status.value
+            if known.get(aid) != st:
+                known[aid] = st
+                log.status_changes.append((t, aid, st))
+                changed = True
+                if st in ("confirmed", "discarded"):
+                    self._snapshot(t, f"alarm {aid} {st}")
+        last = log.fire_truth[-1][0] if log.fire_truth else -1e9
+        if changed or t - last >= 1.0 - 1e-9:
+            fires = self.world.truth().fires
+            log.fire_truth.append(
+                (
+                    t,
+                    {
+                        f.fire_id: (np.asarray(f.centre_m, float).copy() if f.burning else None)
+                        for f in fires
+                    },
+                )
+            )
 
 
 def write_json(path: Path, data: Any) -> None:

@@ -27,7 +27,9 @@ rng=numpy.random.Generator)``, with ``models`` the fuser's sensor models ``{"uv"
   (``.value`` ``raised``, ``confirmed`` or ``discarded``), ``raised_s``, ``region`` (its
   ``mean_m``, ``covariance_m2`` and ``cells``) and ``history`` of ``(time_s, mean_m,
   covariance_m2, mass, peak)``;
-* ``probability() -> ndarray``: (ny, nx) per-cell fire probability on ``geometry``.
+* ``probability() -> ndarray``: (ny, nx) per-cell fire probability on ``geometry``;
+* optionally ``finish(time_s)``: called once at the end of the mission (the bundled fuser
+  evaluates its alarms one last time).
 """
 
 from __future__ import annotations
@@ -143,6 +145,11 @@ class GridFuser:
         if time_s > self.grid.time_s:
             self.grid.predict_to(time_s)
         self.tracker.update(self.grid)
+
+    def finish(self, time_s: float) -> None:
+        """The end of the mission: one last alarm evaluation, due or not."""
+        self.advance_to(time_s)
+        self.tracker.update(self.grid, force=True)
 
     def alarms(self) -> dict:
         """The tracker's alarms by id."""

@@ -88,6 +88,7 @@ def run_scenario(
     dataset: bool = False,
     report: bool = True,
     progress: Callable[[float, float], None] | None = None,
+    snapshot_times_s: tuple[float, ...] = (),
 ) -> tuple[dict[str, Any], list[str]]:
     """Fly, score and check one scenario; write its outputs into ``out`` (when given).
 
@@ -97,7 +98,14 @@ def run_scenario(
     from scenarios.mission import run_mission
     from scenarios.scoring import check_expectations, score
 
-    log = run_mission(s, segmenter=segmenter, fuser=fuser, progress=progress, dataset=dataset)
+    log = run_mission(
+        s,
+        segmenter=segmenter,
+        fuser=fuser,
+        progress=progress,
+        dataset=dataset,
+        snapshot_times_s=snapshot_times_s,
+    )
     metrics = score(log)
     failures = check_expectations(metrics, s.expect)
     metrics["expectations"] = {"met": not failures, "failures": failures}

@@ -81,3 +81,40 @@ def test_bench_sensors_reports_each_chain(tmp_path, gl_backend):
         assert data[key] > 0
     assert 1900 <= data["uv_rays"] <= 2000  # the stratified grid nearest to 2 000 rays
     assert set(data["visual_ms"]) == set(data["ir_ms"]) == {"640x480", "320x240"}
+
+
+def test_list_names_every_bundled_scenario(capsys):
+    from scenarios.runner import bundled
+
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in bundled())
+
+
+def test_run_reports_bad_input_with_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nduration_s: 10\n")
+    assert main(["run", str(bad), "--quiet", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml" in err and "required field is missing" in err
+    assert not (tmp_path / "o").exists()  # nothing half-written
+    assert main(["run", "paper_field_test", "--fuser", "nowhere:Fuser", "--quiet"]) == 2
+    assert "cannot import 'nowhere'" in capsys.readouterr().err
+
+
+def test_run_exits_1_and_names_the_unmet_bounds(tmp_path, capsys, gl_backend):
+    from scenarios.runner import bundled
+
+    text = bundled()["lossy_network"].read_text()
+    text = text.replace("detection.final_error_m: [0, 3]", "detection.final_error_m: [0, 0.001]")
+    path = tmp_path / "strict.yaml"
+    path.write_text(text)
+    out = tmp_path / "run"
+    assert (
+        main(["run", str(path), "--quick", "--quiet", "--out", str(out), "--snapshots", "30"]) == 1
+    )
+    err = capsys.readouterr().err
+    assert "expected bounds NOT met" in err and "detection.final_error_m" in err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["expectations"]["met"] is False
+    assert (out / "report.html").stat().st_size > 0

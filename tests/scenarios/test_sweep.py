@@ -79,3 +79,24 @@ def test_local_cluster_retries_reports_failures_and_aggregates(tmp_path, monkeyp
     for name in ("sweep.json", "sweep.csv", "sweep.png"):
         assert (tmp_path / "out" / name).stat().st_size > 0
     assert Path(os.environ["FIREBENCH_FAKE_MARKER"] + ".0.0").exists()
+
+
+def test_a_real_run_on_a_local_cluster_worker(gl_backend):
+    """One quick mission rendered in a Dask worker process gives the metrics of a local run."""
+    from scenarios.runner import prepare, run_scenario
+    from scenarios.scoring import metric
+    from scenarios.sweep import SWEEP_METRICS
+
+    result = run_sweep("lossy_network", [7], {}, quick=True, workers=1, retries=0)
+    assert result["failures"] == []
+    (run,) = result["runs"]
+    local, _ = run_scenario(prepare("lossy_network", quick=True), None)
+    for m in SWEEP_METRICS:
+        if m in ("real_time_factor",):
+            continue
+        try:
+            expected = metric(local, m)
+        except KeyError:
+            expected = None
+        expected = None if expected is None else float(expected)
+        assert run["metrics"][m] == expected, m
