@@ -410,7 +410,7 @@ def run_calibration(
             "seed": seed,
             "ir_threshold_counts": None if threshold is None else int(threshold),
             "ir_training_frames": n_train,
-            "ir_training_worlds": n_train_worlds,
+            "ir_training_worlds": max(1, n_train_worlds),
             "models": {
                 "uv": _jsonable(uv_model),
                 "ir": _jsonable(ir_model),

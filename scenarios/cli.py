@@ -147,6 +147,7 @@ def _list(args: argparse.Namespace) -> int:
 
 def _regress(args: argparse.Namespace) -> int:
     from scenarios.mission import write_json
+    from scenarios.plugins import PluginError
     from scenarios.runner import bundled, compare, golden_path, prepare, run_scenario
     from scenarios.spec import ScenarioError
 
@@ -156,10 +157,10 @@ def _regress(args: argparse.Namespace) -> int:
         try:
             s = prepare(name, quick=not args.full)
             metrics, _ = run_scenario(s, None, segmenter=args.segmenter, fuser=args.fuser)
-        except ScenarioError as exc:
+        except (ScenarioError, PluginError) as exc:
             print(f"firebench regress: {exc}", file=sys.stderr)
             return 2
-        path = golden_path(s.name)
+        path = golden_path(s.name, full=args.full)
         if args.update:
             path.parent.mkdir(parents=True, exist_ok=True)
             write_json(path, metrics)
@@ -211,8 +212,13 @@ def _bench(args: argparse.Namespace) -> int:
             result = run_sensors(repeats=args.repeats)
         else:
             from scenarios.runner import prepare, run_scenario
+            from scenarios.spec import ScenarioError
 
-            metrics, _ = run_scenario(prepare(args.scenario), None)
+            try:
+                metrics, _ = run_scenario(prepare(args.scenario), None)
+            except ScenarioError as exc:
+                print(f"firebench bench: {exc}", file=sys.stderr)
+                return 2
             t = metrics["timings_s"]
             total = sum(t.values())
             result = {

@@ -9,7 +9,7 @@ gimbal on the alarm and takes IR (and visual) frames at its cameras' rates; each
 segmented (the fuser sees only the binary image and the *estimated* pose with its covariance)
 and the alarm is confirmed or discarded by the grid; a confirmed fire goes on being monitored.
 
-Time advances in ticks of ``_TICK_S``; the physics steps at the world's timestep in between,
+Time advances in ticks of ``TICK_S`` (0.1 s); the physics steps at the world's timestep in between,
 vehicles fly their real trajectories under their controllers, and each sensor fires on its own
 schedule. The network (:class:`Network`) delays each message by ``latency + jitter N(0, 1)``
 (never below zero) and loses it with probability ``loss``; the fuser takes the messages in
@@ -45,12 +45,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 
 from fusion import CameraReading, FireSensorReading, GridGeometry, PinholeCamera, Pose
 from scenarios.plugins import Fuser, GridFuser, Segmenter, ThresholdSegmenter, load_plugin
 from scenarios.sensor_models import fusion_models
-from scenarios.spec import Scenario, ScenarioError, resolve
+from scenarios.spec import TICK_S, Scenario, ScenarioError, resolve
 from scenes import (
     CameraIntrinsics,
     ClutterConfig,
@@ -73,11 +74,11 @@ from scenes import (
 from scenes.navigation import HELIV_NAV, MARVIN_NAV, NavigationErrorModel
 from scenes.terrain import Terrain, jacksboro_terrain, load_dem
 from sensors.calibration import load_calibration
+from sensors.errors import SensorError
 from sensors.infrared import InfraredCamera, InfraredCameraModel, supersampled_intrinsics
 from sensors.uv import UVDetector, UVDetectorModel
 from sensors.visual import DEFAULT_VISUAL, VisualCamera
 
-_TICK_S = 0.1
 _BURNING_K = 550.0  # an IR pixel whose hottest kinetic temperature reaches this sees flame
 REFERENCE_CALIBRATION = Path(__file__).parent / "data" / "calibration.json"
 _SNAPSHOT_FRAMES = 6  # sample sensor frames kept for the report, at least
@@ -307,6 +308,7 @@ class _Confirmer:
     name: str
     alarm: int | None = None
     target_m: np.ndarray | None = None
+    orbit_centre_m: np.ndarray | None = None  # the target, moved inside the terrain if need be
     busy_until_s: float = -1.0
     monitoring: bool = False
 
@@ -319,13 +321,32 @@ def _pose(sp) -> Pose:
     return Pose(np.asarray(sp.rotation, float), np.asarray(sp.position_m, float))
 
 
-def _segmenter_threshold(s: Scenario) -> int | None:
+def _calibration(s: Scenario):
+    """The scenario's calibration file (validated), or the committed reference one."""
     path = resolve(s, s.fuser.calibration) if s.fuser.calibration else REFERENCE_CALIBRATION
     if not path.is_file():
         return None
-    cal = load_calibration(path)
-    thr = cal.meta.get("ir_threshold_counts")
+    try:
+        return load_calibration(path)
+    except SensorError as exc:
+        raise ScenarioError(f"{s.source or s.name}: fuser.calibration: {exc}") from exc
+
+
+def _segmenter_threshold(s: Scenario) -> int | None:
+    cal = _calibration(s)
+    thr = None if cal is None else cal.meta.get("ir_threshold_counts")
     return None if thr is None else int(thr)
+
+
+def plugin_classes(
+    s: Scenario, segmenter: str | None = None, fuser: str | None = None
+) -> tuple[type, type]:
+    """The segmenter and fuser classes (imported and checked: PluginError names the path)."""
+    seg_path = segmenter or s.fuser.segmenter
+    fus_path = fuser or s.fuser.fuser
+    seg_cls = load_plugin(seg_path, Segmenter) if seg_path else ThresholdSegmenter
+    fus_cls = load_plugin(fus_path, Fuser) if fus_path else GridFuser
+    return seg_cls, fus_cls
 
 
 def make_plugins(
@@ -336,7 +357,7 @@ def make_plugins(
     rng: np.random.Generator | None = None,
 ) -> tuple[Segmenter, Fuser, dict]:
     """The segmenter and fuser of a scenario (or the given import paths), and the models."""
-    models = fusion_models(resolve(s, s.fuser.calibration) if s.fuser.calibration else None)
+    models = fusion_models(_calibration(s) if s.fuser.calibration else None)
     uv = s.vehicle("searcher").sensors.uv
     models["uv"] = dataclasses.replace(
         models["uv"],
@@ -346,14 +367,23 @@ def make_plugins(
         if s.fuser.calibration
         else uv.max_range_m,
     )
-    seg_path = segmenter or s.fuser.segmenter
-    fus_path = fuser or s.fuser.fuser
-    seg_cls = load_plugin(seg_path, Segmenter) if seg_path else ThresholdSegmenter
-    fus_cls = load_plugin(fus_path, Fuser) if fus_path else GridFuser
+    seg_cls, fus_cls = plugin_classes(s, segmenter, fuser)
     seg = seg_cls(ir_threshold_counts=_segmenter_threshold(s))
     rng = rng if rng is not None else np.random.default_rng([s.seed, 5])
     fus = fus_cls(geometry=geometry, spec=s.fuser, models=models, rng=rng)
     return seg, fus, models
+
+
+def _thumbnail(p: np.ndarray, side_px: int = 400) -> np.ndarray:
+    """A uint8 picture of a grid's probabilities, at most ``side_px`` a side.
+
+    Block maxima, so that a one-cell fire stays visible: what the video keeps of each grid
+    (a float64 copy every 2 s of a 4-million-cell grid would take gigabytes).
+    """
+    f = max(1, -(-max(p.shape) // side_px))
+    if f > 1:
+        p = cv2.dilate(p.astype(np.float32), np.ones((f, f), np.uint8))[::f, ::f]
+    return np.round(255.0 * np.clip(p, 0.0, 1.0)).astype(np.uint8)
 
 
 def _clock(log: MissionLog, key: str, t0: float) -> float:
@@ -370,6 +400,7 @@ def run_mission(
     progress: Callable[[float, float], None] | None = None,
     dataset: bool = False,
     snapshot_times_s: tuple[float, ...] = (),
+    media: bool = True,
 ) -> MissionLog:
     """Fly the scenario (module docstring); returns the :class:`MissionLog` to score.
 
@@ -381,9 +412,11 @@ def run_mission(
         dataset: keep every camera frame with its ground-truth mask, depth and poses.
         snapshot_times_s: extra grid snapshot times (besides the end of the sweep, each
             confirmation or discard, and the end).
+        media: record the video frames and sample sensor frames a report draws (off for
+            runs that only score: regressions, sweeps).
     """
     wall0 = time.perf_counter()
-    mission = _Mission(s, segmenter, fuser, dataset)
+    mission = _Mission(s, segmenter, fuser, dataset, media)
     try:
         mission.run(progress, snapshot_times_s)
     finally:
@@ -397,14 +430,19 @@ def run_mission(
 class _Mission:
     """The state of one mission: world, fuser, network, the confirmer and what is recorded."""
 
-    def __init__(self, s: Scenario, segmenter: str | None, fuser: str | None, dataset: bool):
+    def __init__(
+        self, s: Scenario, segmenter: str | None, fuser: str | None, dataset: bool, media: bool
+    ):
         self.s = s
+        plugin_classes(s, segmenter, fuser)  # a bad import path fails before the world builds
+        _calibration(s)  # and so does a bad calibration file
         self.world = build_scenario_world(s)
         self.geometry = grid_geometry(s, self.world)
         self.seg, self.fus, self.models = make_plugins(s, self.geometry, segmenter, fuser)
         self.log = MissionLog(s, self.geometry)
         self.log.fire_starts = {f.id: f.start_s for f in s.world.fires}
         self.dataset = dataset
+        self.media = media  # video frames and sample frames for a report
         # streams: network, UV tube, IR camera, visual camera (the navigation errors are drawn
         # inside the world from its own seeded streams)
         r_net, r_uv, r_ir, r_vis = np.random.default_rng([s.seed, 4]).spawn(4)
@@ -486,7 +524,7 @@ class _Mission:
         next_progress = 1.0
         settle_s = s.fuser.alarm_period_s * (s.fuser.confirm_evaluations + 1)
         while t < s.duration_s - 1e-9:
-            t_next = min(s.duration_s, round(t + _TICK_S, 6))
+            t_next = min(s.duration_s, round(t + TICK_S, 6))
             t0 = time.perf_counter()
             world.advance_to(t_next)
             t0 = _clock(log, "physics", t0)
@@ -511,8 +549,8 @@ class _Mission:
             if self.conf is not None:
                 self._dispatch(alarms, t)
             self._record_paths(t)
-            if not log.video or t - log.video[-1][0] >= 2.0 - 1e-9:
-                log.video.append((t, self.last_display, fus.probability()))
+            if self.media and (not log.video or t - log.video[-1][0] >= 2.0 - 1e-9):
+                log.video.append((t, self.last_display, _thumbnail(fus.probability())))
             _clock(log, "other", t0)
             if progress is not None and t >= next_progress:
                 next_progress += 1.0
@@ -575,14 +613,16 @@ class _Mission:
         conf, world, log, d = self.conf, self.world, self.log, self.s.mission.dispatch
         main = "ir" if self.ir_cam else "visual"
         here = world.sensor_pose_true(conf.name, main).position_m
-        if np.linalg.norm(here - conf.target_m) > _VIEW_RANGE_FACTOR * math.hypot(
+        if np.linalg.norm(here - conf.orbit_centre_m) > _VIEW_RANGE_FACTOR * math.hypot(
             d.orbit_radius_m, d.orbit_altitude_m
         ):
             return t0  # still in transit
         for cam in ("ir", "visual"):
             if cam not in self.renderers or t + 1e-9 < self.next_due[cam]:
                 continue
-            self.next_due[cam] = t + 1.0 / self.rates[cam]
+            # exact cadence at any rate up to the tick's; after a gap (transit), restart
+            due = self.next_due[cam] + 1.0 / self.rates[cam]
+            self.next_due[cam] = due if due > t else t + 1.0 / self.rates[cam]
             frame = world.render(
                 self.renderers[cam],
                 conf.name,
@@ -622,7 +662,7 @@ class _Mission:
             self.net.send(t, msg)
             self.last_display = display
             spaced = not log.frames or t - log.frames[-1]["time_s"] >= _SNAPSHOT_SPACING_S
-            if len(log.frames) < _SNAPSHOT_FRAMES and spaced:
+            if self.media and len(log.frames) < _SNAPSHOT_FRAMES and spaced:
                 log.frames.append(
                     {"time_s": t, "sensor": cam, "image": display, "mask": mask, "truth": truth}
                 )
@@ -671,6 +711,7 @@ class _Mission:
                 self._fly_orbit(max(confirmed, key=lambda a: a.raised_s), t, monitoring=True)
             else:
                 conf.alarm, conf.target_m, conf.monitoring = None, None, False
+                conf.orbit_centre_m = None
             return
         if self.s.mission.dispatch.policy == "nearest":
             here = self._confirmer_position()
@@ -694,16 +735,15 @@ class _Mission:
         cx = float(np.clip(centre[0], x0 + r + 5.0, x1 - r - 5.0))
         cy = float(np.clip(centre[1], y0 + r + 5.0, y1 - r - 5.0))
         orbit_centre = np.array([cx, cy, centre[2]])
-        # enter the circle from where the confirmer is, or (when inside it) from a point
-        # outside along the same bearing; a hover bridge (scenes.chain) joins its position
+        # fly at the transit speed (terrain-following, heights above ground interpolated) to a
+        # point 1.3 radii out on the bearing from the orbit's centre to the confirmer, then
+        # enter the circle from there at the orbit speed; scenes.chain bridges any small gap
         away = here[:2] - orbit_centre[:2]
         dist = float(np.hypot(*away))
-        if dist <= r * 1.2:
-            away = away / dist if dist > 1e-6 else np.array([1.0, 0.0])
-            entry = orbit_centre[:2] + 1.3 * r * away
-            entry = np.clip(entry, [x0 + 2.0, y0 + 2.0], [x1 - 2.0, y1 - 2.0])
-        else:
-            entry = here[:2]
+        away = away / dist if dist > 1e-6 else np.array([1.0, 0.0])
+        entry = orbit_centre[:2] + 1.3 * r * away
+        entry = np.clip(entry, [x0 + 2.0, y0 + 2.0], [x1 - 2.0, y1 - 2.0])
+        z_orbit = centre[2] + d.orbit_altitude_m
         try:
             circle = orbit(
                 orbit_centre,
@@ -715,12 +755,25 @@ class _Mission:
                 altitude_mode="absolute",
                 entry_from_m=entry,
             )
-            stub = waypoint_trajectory(
-                np.array([here, here + np.array([0.5, 0.0, 0.0])]),
-                speed_m_s=1.0,
-                altitude_mode="absolute",
-            )
-            traj = chain(stub, circle, max_gap_m=2000.0)
+            ground = world.terrain.elevation_at(np.array([here[:2], entry]))
+            if float(np.hypot(*(entry - here[:2]))) > 2.0:
+                first = waypoint_trajectory(
+                    np.array(
+                        [
+                            [here[0], here[1], max(here[2] - ground[0], 1.0)],
+                            [entry[0], entry[1], max(z_orbit - ground[1], 1.0)],
+                        ]
+                    ),
+                    speed_m_s=d.transit_speed_m_s,
+                    terrain=world.terrain,
+                )
+            else:  # already there: a short stub at rest where it hovers
+                first = waypoint_trajectory(
+                    np.array([here, here + np.array([0.5, 0.0, 0.0])]),
+                    speed_m_s=1.0,
+                    altitude_mode="absolute",
+                )
+            traj = chain(first, circle, max_gap_m=100.0)
             world.set_trajectory(conf.name, traj)
         except ValueError as exc:
             raise ScenarioError(
@@ -729,6 +782,7 @@ class _Mission:
         world.point_gimbal(conf.name, centre)
         self.seg.reset()
         conf.alarm, conf.target_m, conf.monitoring = alarm.id, centre, monitoring
+        conf.orbit_centre_m = orbit_centre
         conf.busy_until_s = t + traj.duration_s
         self.log.visits.append((t, alarm.id, "monitor" if monitoring else "dispatched"))
 

@@ -7,8 +7,8 @@ protocol's methods. The mission (:mod:`scenarios.mission`) talks to both only th
 protocols, and the bundled :class:`ThresholdSegmenter` and :class:`GridFuser` implement them
 the same way a user's class would.
 
-**Segmenter** (constructed as ``Name(ir_threshold_counts=..., visual_rule=...)``; unknown
-keywords may be ignored):
+**Segmenter** (constructed as ``Name(ir_threshold_counts=...)``, the calibration's trained IR
+threshold or None; it should accept and may ignore other keywords):
 
 * ``segment_ir(counts) -> mask``: (H, W) uint16 14-bit IR counts to an (H, W) bool fire mask;
 * ``segment_visual(rgb) -> mask``: (H, W, 3) uint8 sRGB to an (H, W) bool mask. It is called

@@ -168,7 +168,8 @@ def write_video(log: MissionLog, path: Path, fps: float = 5.0) -> bool:
         return False
     blank = np.zeros((h, h * 4 // 3, 3), np.uint8)
     fp = log.final_footprint
-    for t, view, p in log.video:
+    for t, view, thumb in log.video:
+        p = thumb.astype(np.float32) / 255.0  # the mission keeps uint8 thumbnails
         left = blank.copy()
         if view is not None:
             v = view if view.ndim == 3 else cv2.cvtColor(view, cv2.COLOR_GRAY2RGB)
@@ -260,13 +261,20 @@ def write_report(log: MissionLog, metrics: dict, failures: list[str], out: Path)
 def write_run(
     log: MissionLog, metrics: dict, failures: list[str], out: Path, *, report: bool = True
 ) -> None:
-    """``metrics.json`` (and the report) into ``out``; the dataset when the log holds one."""
+    """The report, the dataset (when the log holds one), then ``metrics.json`` into ``out``.
+
+    ``metrics.json`` is written last, so its presence means the run's outputs are complete;
+    the grid snapshots of an earlier run into the same folder are removed first (their count
+    differs from run to run), every file is written under a temporary name and renamed.
+    """
     out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "metrics.json", metrics)
+    for old in out.glob("grid_[0-9][0-9].png"):
+        old.unlink()
     if report:
         write_report(log, metrics, failures, out)
     if log.dataset:
         write_dataset(log, out / "dataset")
+    write_json(out / "metrics.json", metrics)
 
 
 def write_dataset(log: MissionLog, out: Path) -> Path:
@@ -280,9 +288,9 @@ def write_dataset(log: MissionLog, out: Path) -> Path:
             out / f"{stem}.png", img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
         )
         _atomic_png(out / f"{stem}_mask.png", item["truth"].astype(np.uint8) * 255)
-        np.savez_compressed(
-            out / f"{stem}.npz", raw=item["raw"], depth_m=item["depth_m"], truth=item["truth"]
-        )
+        tmp = out / f"{stem}.tmp.npz"
+        np.savez_compressed(tmp, raw=item["raw"], depth_m=item["depth_m"], truth=item["truth"])
+        tmp.replace(out / f"{stem}.npz")
         pt, pe, k = item["pose_true"], item["pose_estimate"], item["intrinsics"]
         index.append(
             {

@@ -105,6 +105,7 @@ def run_scenario(
         progress=progress,
         dataset=dataset,
         snapshot_times_s=snapshot_times_s,
+        media=out is not None and report,
     )
     metrics = score(log)
     failures = check_expectations(metrics, s.expect)
@@ -137,6 +138,6 @@ def compare(golden: dict, new: dict, tolerances: dict[str, float] = TOLERANCES) 
     return rows
 
 
-def golden_path(name: str) -> Path:
-    """Where a scenario's golden metrics live."""
-    return GOLDEN_DIR / f"{name}.json"
+def golden_path(name: str, *, full: bool = False) -> Path:
+    """Where a scenario's golden metrics live (quick mode; ``full``: full runs, kept apart)."""
+    return GOLDEN_DIR / f"{name}{'.full' if full else ''}.json"

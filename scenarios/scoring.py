@@ -18,8 +18,9 @@ Pure functions of the :class:`scenarios.mission.MissionLog` (and, for the grid, 
 * **sensors**: per sensor, the run's own P_D (detections among readings with fire in view)
   and P_F (detections among those without), with their counts.
 * **consistency**: the mean normalised estimation error squared (NEES) of the confirmed true
-  alarms in the horizontal plane, ``e^T C^-1 e`` with ``C`` the alarm's 2x2 covariance; for an
-  honest covariance its mean is 2 (the degrees of freedom).
+  alarms in the horizontal plane, ``e^T C^-1 e`` with ``e`` the last estimate's error against
+  the fire's centre at that estimate's time and ``C`` its 2x2 covariance; for an honest
+  covariance its mean is 2 (the degrees of freedom).
 """
 
 from __future__ import annotations
@@ -208,7 +209,7 @@ def score(log) -> dict[str, Any]:
     }
     nees = []
     for a in confirmed:
-        c = final_truth.get(a["matched_fire"])
+        c = _truth_at(log.fire_truth, log.alarms[a["id"]].history[-1][0]).get(a["matched_fire"])
         if c is None:
             continue
         e = np.asarray(a["position_m"][:2]) - np.asarray(c[:2])
@@ -239,6 +240,40 @@ def score(log) -> dict[str, Any]:
         },
         "timings_s": {k: round(v, 3) for k, v in log.timings_s.items()},
     }
+
+
+_EXPECTABLE = {
+    "sim_time_s",
+    "wall_time_s",
+    "real_time_factor",
+    "alarms_raised",
+    *(
+        f"detection.{k}"
+        for k in (
+            "time_to_first_alarm_s",
+            "time_to_confirm_s",
+            "final_error_m",
+            "false_alarms_raised",
+            "false_alarms_discarded",
+            "false_alarms_confirmed",
+            "missed_fires",
+            "true_alarms_confirmed",
+        )
+    ),
+    *(f"grid.{k}" for k in ("brier", "log_loss", "auroc", "ece", "burning_cells")),
+    *(
+        f"sensors.{s}.{k}"
+        for s in ("uv", "ir", "visual")
+        for k in ("p_d", "p_f", "n_fire", "n_clear")
+    ),
+    "consistency.nees_mean",
+    *(f"network.{k}" for k in ("sent", "lost", "delivered", "loss_rate")),
+}
+
+
+def expectable(path: str) -> bool:
+    """Whether ``path`` names a numeric metric of ``metrics.json`` (what ``expect:`` bounds)."""
+    return path in _EXPECTABLE
 
 
 #: Metrics that depend on the machine, not the scenario and seed (left out of comparisons).

@@ -25,6 +25,9 @@ from typing import Any, Literal
 
 import yaml
 
+TICK_S = 0.1
+"""The mission's time step, seconds: sensors fire on their schedules at this resolution."""
+
 
 class ScenarioError(ValueError):
     """An invalid scenario: the message names the file, the field path and the reason."""
@@ -226,7 +229,8 @@ class DispatchSpec:
         orbit_speed_m_s: speed on the orbit, m/s.
         transit_speed_m_s: speed to the orbit, m/s.
         turns: orbits flown per alarm.
-        monitor: after the queue empties, keep orbiting the last confirmed fire.
+        monitor: after the queue empties, keep orbiting a confirmed fire (the most recently
+            raised of the confirmed alarms).
     """
 
     policy: Literal["oldest", "nearest"] = "oldest"
@@ -489,6 +493,10 @@ def validate(s: Scenario, where: _Where) -> None:
         raise tw.at("resolution_m").error(
             f"{t.size_m / t.resolution_m:.0f} samples a side is more than the 1000 allowed"
         )
+    if t.source == "jacksboro" and min(t.window_origin_m) < 0:
+        raise tw.at("window_origin_m").error(f"must be >= 0, got {list(t.window_origin_m)}")
+    if t.size_m > 2000.0:
+        raise tw.at("size_m").error(f"at most 2000 m (the confirmer's transits), got {t.size_m}")
     if t.source == "file":
         if not t.path:
             raise tw.at("path").error("required when source is 'file'")
@@ -547,6 +555,10 @@ def validate(s: Scenario, where: _Where) -> None:
             raise vw.at("name").error(f"duplicate name {v.name!r}")
         names.add(v.name)
         inside(vw.at("start_m"), v.start_m, 1.0)
+        if v.start_m[2] < 1.0:
+            raise vw.at("start_m").error(
+                f"height above the terrain must be >= 1 m, got {v.start_m[2]}"
+            )
         _positive(vw.at("navigation_scale"), v.navigation_scale, allow_zero=True)
         _positive(vw.at("turbulence_sigma_m_s"), v.turbulence_sigma_m_s, allow_zero=True)
         sw = vw.at("sensors")
@@ -562,6 +574,12 @@ def validate(s: Scenario, where: _Where) -> None:
             u = v.sensors.uv
             for name in ("rate_hz", "max_range_m"):
                 _positive(sw.at("uv").at(name), getattr(u, name))
+            if u.rate_hz > 1.0 / TICK_S + 1e-9:
+                raise (
+                    sw.at("uv")
+                    .at("rate_hz")
+                    .error(f"at most {1.0 / TICK_S:g} Hz (the {TICK_S} s tick), got {u.rate_hz}")
+                )
             for name in ("h_aperture_deg", "v_aperture_deg"):
                 a = getattr(u, name)
                 if not 0.0 < a < 180.0:
@@ -579,6 +597,15 @@ def validate(s: Scenario, where: _Where) -> None:
                 raise cwh.at("hfov_deg").error(f"must be in (0, 180), got {spec.hfov_deg}")
             if not 1 <= spec.supersample <= 4:
                 raise cwh.at("supersample").error(f"must be in [1, 4], got {spec.supersample}")
+            if cam == "ir" and max(spec.width_px, spec.height_px) * spec.supersample > 2048:
+                raise cwh.at("supersample").error(
+                    f"{spec.width_px} x {spec.height_px} px super-sampled {spec.supersample}x "
+                    "exceeds the 2048 px offscreen buffer"
+                )
+            if spec.rate_hz > 1.0 / TICK_S + 1e-9:
+                raise cwh.at("rate_hz").error(
+                    f"at most {1.0 / TICK_S:g} Hz (the {TICK_S} s tick), got {spec.rate_hz}"
+                )
     roles = [v.role for v in s.fleet]
     if roles.count("searcher") != 1:
         raise fw.error(f"need exactly one searcher, got {roles.count('searcher')}")
@@ -638,8 +665,27 @@ def validate(s: Scenario, where: _Where) -> None:
             raise uw.at(name).error(f"need an import path 'package.module:Name', got {path!r}")
     if (x1 - x0) / u.resolution_m * (y1 - y0) / u.resolution_m > 4_000_000:
         raise uw.at("resolution_m").error("the grid over the search area exceeds 4 million cells")
+    # the grid must nest with the DEM's lattice (samples at 0, res, ..., cells from -res/2):
+    # one resolution a whole multiple of the other, the grid's origin on the finer lattice
+    dem_res, grid_res = t.resolution_m, u.resolution_m
+    fine = min(dem_res, grid_res)
+    ratio = max(dem_res, grid_res) / fine
+    offsets = [(v + dem_res / 2.0) / fine for v in (x0, y0)]
+    if abs(ratio - round(ratio)) > 1e-6 or any(abs(o - round(o)) > 1e-6 for o in offsets):
+        raise uw.at("resolution_m").error(
+            f"a {grid_res} m grid from ({x0}, {y0}) does not nest with the {dem_res} m DEM "
+            f"(its cells start at -{dem_res / 2:g} m): the origin must lie on the "
+            f"{fine:g} m lattice of cell edges, e.g. a 1 m grid from whole metres on a 2 m DEM"
+        )
     ew = where.at("expect")
+    from scenarios.scoring import expectable
+
     for key, (lo, hi) in s.expect.items():
+        if not expectable(key):
+            raise ew.at(key).error(
+                "not a numeric metric of metrics.json (e.g. detection.final_error_m, "
+                "grid.auroc, sensors.ir.p_f, alarms_raised)"
+            )
         if lo is not None and hi is not None and lo > hi:
             raise ew.at(key).error(f"lower bound {lo} above upper bound {hi}")
 

@@ -46,6 +46,9 @@ SWEEP_METRICS = (
 )
 
 
+_BINARY = {"expectations.met"}
+
+
 def parse_seeds(text: str) -> list[int]:
     """``"0:100"`` (start inclusive, stop exclusive), ``"3"`` or ``"1,4,9"`` to seeds."""
     try:
@@ -58,6 +61,8 @@ def parse_seeds(text: str) -> list[int]:
         raise ScenarioError(f"--seeds: need START:STOP or a comma list, got {text!r}") from None
     if not seeds or min(seeds) < 0:
         raise ScenarioError(f"--seeds: need at least one seed >= 0, got {text!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ScenarioError(f"--seeds: a seed listed twice is not an independent run: {text!r}")
     return seeds
 
 
@@ -75,13 +80,15 @@ def parse_params(items: Sequence[str]) -> dict[str, list[Any]]:
 def t_quantile_975(dof: int) -> float:
     """The 97.5 % quantile of Student's t with ``dof`` degrees of freedom (bisection on the CDF).
 
-    The CDF is integrated numerically (Simpson's rule on the density); accurate to ~1e-6,
-    e.g. 12.706 for 1, 2.262 for 9, 1.960 in the limit.
+    The CDF is integrated numerically (Simpson's rule on the density) up to 1000 degrees of
+    freedom, beyond which a Cornish-Fisher expansion takes over; accurate to ~1e-6, e.g.
+    12.706 for 1, 2.262 for 9, 1.962 for 1001, 1.960 in the limit.
     """
     if dof < 1:
         raise ValueError(f"dof: must be >= 1, got {dof}")
-    if dof > 1000:
-        return 1.959964
+    if dof > 1000:  # Cornish-Fisher expansion about the normal quantile (error < 1e-9 here)
+        z = 1.959963984540054
+        return z + (z**3 + z) / (4 * dof) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * dof**2)
     c = math.exp(math.lgamma((dof + 1) / 2) - math.lgamma(dof / 2)) / math.sqrt(dof * math.pi)
 
     def cdf_above_zero(x: float) -> float:  # P(0 < T < x)
@@ -100,17 +107,44 @@ def t_quantile_975(dof: int) -> float:
     return 0.5 * (lo + hi)
 
 
-def summarise(values: Sequence[float]) -> dict[str, Any]:
-    """Mean, standard deviation, 95 % CI (Student's t) and n of finite values."""
+def summarise(values: Sequence[float], *, binary: bool = False) -> dict[str, Any]:
+    """Mean, standard deviation, 95 % CI and n of the finite values; ``missing`` counts None.
+
+    The interval is Student's t on the mean, or Wilson's score interval for a ``binary``
+    (0/1) metric, which stays inside [0, 1] and keeps a width when every run agrees. A metric
+    that a run did not measure (None: e.g. ``final_error_m`` when no fire was confirmed) is
+    left out of the mean and counted in ``missing``, so the mean is over the runs that
+    measured it.
+    """
+    from sensors.calibration import wilson_interval
+
+    missing = sum(x is None for x in values)
     v = np.array([float(x) for x in values if x is not None and np.isfinite(float(x))])
     if v.size == 0:
-        return {"mean": None, "std": None, "ci95": None, "n": 0}
+        return {"mean": None, "std": None, "ci95": None, "n": 0, "missing": missing}
+    if binary:
+        hits = round(float(v.sum()))
+        lo, hi = wilson_interval(hits, int(v.size))
+        sd = float(v.std(ddof=1)) if v.size > 1 else None
+        return {
+            "mean": float(v.mean()),
+            "std": sd,
+            "ci95": [lo, hi],
+            "n": int(v.size),
+            "missing": missing,
+        }
     mean = float(v.mean())
     if v.size == 1:
-        return {"mean": mean, "std": None, "ci95": None, "n": 1}
+        return {"mean": mean, "std": None, "ci95": None, "n": 1, "missing": missing}
     sd = float(v.std(ddof=1))
     half = t_quantile_975(v.size - 1) * sd / math.sqrt(v.size)
-    return {"mean": mean, "std": sd, "ci95": [mean - half, mean + half], "n": int(v.size)}
+    return {
+        "mean": mean,
+        "std": sd,
+        "ci95": [mean - half, mean + half],
+        "n": int(v.size),
+        "missing": missing,
+    }
 
 
 def one_run(path: str, quick: bool, seed: int, overrides: dict[str, Any]) -> dict[str, Any]:
@@ -163,14 +197,19 @@ def run_sweep(
     for combo in combos:  # fail now, naming the field, not in a worker
         if combo:
             with_overrides(base, combo)
+    if workers < 1:
+        raise ScenarioError(f"--workers: need at least 1, got {workers}")
+    if retries < 0:
+        raise ScenarioError(f"--retries: need 0 or more, got {retries}")
     cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-        )
-    client = Client(scheduler or cluster)
+    client = None
     runs: list[dict[str, Any]] = []
     try:
+        if scheduler is None:
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
+        client = Client(scheduler or cluster)
         futures = {}
         for ci, combo in enumerate(combos):
             for seed in seeds:
@@ -194,7 +233,8 @@ def run_sweep(
             if progress is not None:
                 progress(done, len(futures))
     finally:
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
     runs.sort(key=lambda r: (r["combo"], r["seed"]))
@@ -207,7 +247,10 @@ def run_sweep(
                 "params": combo,
                 "runs": len(mine),
                 "failed": len(mine) - len(good),
-                "metrics": {m: summarise([r["metrics"][m] for r in good]) for m in SWEEP_METRICS},
+                "metrics": {
+                    m: summarise([r["metrics"][m] for r in good], binary=m in _BINARY)
+                    for m in SWEEP_METRICS
+                },
             }
         )
     return {
@@ -230,7 +273,20 @@ def write_sweep(result: dict[str, Any], out: Path) -> None:
     tmp = out / "sweep.csv.tmp"
     with tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["params", "runs", "failed", "metric", "mean", "std", "ci95_lo", "ci95_hi", "n"])
+        w.writerow(
+            [
+                "params",
+                "runs",
+                "failed",
+                "metric",
+                "mean",
+                "std",
+                "ci95_lo",
+                "ci95_hi",
+                "n",
+                "missing",
+            ]
+        )
         for row in result["table"]:
             for m, st in row["metrics"].items():
                 ci = st["ci95"] or [None, None]
@@ -244,6 +300,7 @@ def write_sweep(result: dict[str, Any], out: Path) -> None:
                         st["std"],
                         *ci,
                         st["n"],
+                        st["missing"],
                     ]
                 )
     tmp.replace(out / "sweep.csv")

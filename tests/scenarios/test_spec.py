@@ -80,6 +80,28 @@ def test_quick_overrides_merge_into_the_file():
         ),
         (lambda d: d["expect"].update({"grid.brier": [1, 0]}), "expect.grid.brier", "lower bound"),
         (lambda d: d["quick"].update(duration_s=-5), "duration_s", "> 0"),
+        (
+            lambda d: d["fleet"][1]["sensors"]["ir"].update(rate_hz=30),
+            r"fleet\[1\].sensors.ir.rate_hz",
+            "at most 10 Hz",
+        ),
+        (lambda d: d["fuser"].update(resolution_m=2.0), "fuser.resolution_m", "does not nest"),
+        (lambda d: d["fleet"][0].update(start_m=[100, 90, -3]), r"fleet\[0\].start_m", ">= 1 m"),
+        (
+            lambda d: d["expect"].update({"detection.missed_fire_ids": [0, 0]}),
+            r"expect\.detection\.missed_fire_ids",
+            "numeric",
+        ),
+        (
+            lambda d: d["world"]["terrain"].update(source="jacksboro", window_origin_m=[-5, 0]),
+            "world.terrain.window_origin_m",
+            ">= 0",
+        ),
+        (
+            lambda d: d["fleet"][1]["sensors"]["ir"].update(width_px=1280, supersample=2),
+            r"fleet\[1\].sensors.ir.supersample",
+            "2048 px",
+        ),
     ],
 )
 def test_bad_fields_are_named_with_the_file(edit, path, reason):

@@ -22,6 +22,9 @@ from scenarios.sweep import (
 def test_t_quantiles_match_the_tables():
     for dof, ref in ((1, 12.7062), (2, 4.3027), (5, 2.5706), (9, 2.2622), (30, 2.0423)):
         assert t_quantile_975(dof) == pytest.approx(ref, abs=2e-4)
+    # both sides of the switch to the Cornish-Fisher expansion (tables: 1.96234, 1.96232)
+    assert t_quantile_975(1000) == pytest.approx(1.962339, abs=2e-6)
+    assert t_quantile_975(1001) == pytest.approx(1.962336, abs=2e-6)
 
 
 def test_summary_interval_covers_the_mean_at_its_rate():
@@ -32,13 +35,21 @@ def test_summary_interval_covers_the_mean_at_its_rate():
         lo, hi = summarise(rng.normal(3.0, 2.0, 5))["ci95"]
         hits += lo <= 3.0 <= hi
     assert abs(hits / 2000 - 0.95) <= 3.29 * (0.95 * 0.05 / 2000) ** 0.5
-    assert summarise([None, 1.0])["n"] == 1 and summarise([])["mean"] is None
+    one = summarise([None, 1.0])
+    assert one["n"] == 1 and one["missing"] == 1 and summarise([])["mean"] is None
+    # a 0/1 metric gets Wilson's interval: inside [0, 1], and not zero-width when all agree
+    lo, hi = summarise([1.0] * 10, binary=True)["ci95"]
+    assert 0.0 < lo < 1.0 and hi == pytest.approx(1.0)
 
 
 def test_parsing_and_bad_parameters():
     assert parse_seeds("2:5") == [2, 3, 4] and parse_seeds("1,7") == [1, 7]
     with pytest.raises(ScenarioError, match="--seeds"):
         parse_seeds("a:b")
+    with pytest.raises(ScenarioError, match="listed twice"):
+        parse_seeds("1,1")
+    with pytest.raises(ScenarioError, match="--workers"):
+        run_sweep("paper_field_test", [0], {}, quick=True, workers=0)
     assert parse_params(["mission.spacing_m=20,30.5", "network.loss=0"]) == {
         "mission.spacing_m": [20, 30.5],
         "network.loss": [0],
