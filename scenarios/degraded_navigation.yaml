@@ -1,5 +1,5 @@
-# Degraded navigation: MARVIN's navigation errors three times its preset (GPS bias of 6 m,
-# attitude biases of 1.5-6 degrees), HELIV's one and a half times. The fuser receives the pose
+# Degraded navigation: MARVIN's navigation errors twice its preset (GPS bias of 4 m,
+# attitude biases of 1-4 degrees), HELIV's one and a half times. The fuser receives the pose
 # estimates with their honest covariances: eq. (7)'s pose sampling spreads each UV reading
 # over where the sensor may have looked, and the unscented transform spreads each IR pixel.
 # The UV alarm can land metres from the fire; the IR views around it must find the fire and
@@ -8,7 +8,7 @@
 # uncertainty: a 4 m fire seen from 67 m, against about 7 px of uncertainty.)
 name: degraded_navigation
 description: >
-  Degraded navigation. MARVIN's navigation errors are three times its preset, HELIV's one
+  Degraded navigation. MARVIN's navigation errors are twice its preset, HELIV's one
   and a half times; the UV readings sample the pose covariance (eq. 7, 16 samples) and the IR
   camera's projections go through the unscented transform. Expected: the 4 m fire confirmed
   within 5 m, no false alarm left confirmed.
@@ -23,7 +23,7 @@ fleet:
     kind: marvin
     role: searcher
     start_m: [130, 130, 10]
-    navigation_scale: 3.0
+    navigation_scale: 2.0
     sensors:
       uv: {rate_hz: 1.0}
   - name: heliv

@@ -26,7 +26,16 @@ def test_compare_flags_only_metrics_outside_their_tolerance():
     assert one_sided[0]["ok"] is False  # a metric that vanished is a regression
 
 
-def test_every_bundled_scenario_has_golden_metrics():
+def test_every_bundled_scenario_has_golden_metrics_that_meet_its_bounds():
+    """Quick and full goldens exist, and the runs they record met the scenario's bounds."""
+    import json
+
     for name in bundled():
         assert find_scenario(name) == bundled()[name]
-        assert golden_path(name).is_file(), f"run: firebench regress --update {name}"
+        for full in (False, True):
+            path = golden_path(name, full=full)
+            flag = " --full" if full else ""
+            assert path.is_file(), f"run: firebench regress{flag} --update {name}"
+            golden = json.loads(path.read_text())
+            assert golden["scenario"] == name
+            assert golden["expectations"]["met"], (path.name, golden["expectations"]["failures"])
