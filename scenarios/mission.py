@@ -54,13 +54,11 @@ from scenarios.sensor_models import fusion_models
 from scenarios.spec import TICK_S, Scenario, ScenarioError, resolve
 from scenes import (
     CameraIntrinsics,
-    ClutterConfig,
     DistractorConfig,
     FireConfig,
     PayloadConfig,
     SceneRenderer,
     SensorMount,
-    SunConfig,
     VehicleConfig,
     WorldConfig,
     build_world,
@@ -187,8 +185,8 @@ def scenario_world_config(s: Scenario, terrain: Terrain) -> WorldConfig:
         ),
         vehicles=tuple(vehicles),
         wind_m_s=w.wind_m_s,
-        sun=SunConfig(**dataclasses.asdict(w.sun)),
-        clutter=ClutterConfig(**dataclasses.asdict(w.clutter)),
+        sun=w.sun,
+        clutter=w.clutter,
         offscreen_px=(offscreen[0], offscreen[1]),
     )
 

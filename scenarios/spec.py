@@ -25,6 +25,8 @@ from typing import Any, Literal
 
 import yaml
 
+from scenes.world import ClutterConfig, SunConfig
+
 TICK_S = 0.1
 """The mission's time step, seconds: sensors fire on their schedules at this resolution."""
 
@@ -102,26 +104,6 @@ class DistractorSpec:
 
 
 @dataclass(frozen=True)
-class SunSpec:
-    """Sun and air (see :class:`scenes.SunConfig`)."""
-
-    azimuth_deg: float = 150.0
-    elevation_deg: float = 50.0
-    irradiance_w_m2: float = 800.0
-    air_temperature_k: float = 295.0
-
-
-@dataclass(frozen=True)
-class ClutterSpec:
-    """Vegetation and objects (see :class:`scenes.ClutterConfig`)."""
-
-    density_scale: float = 1.0
-    max_instances: int = 300
-    buildings: int = 3
-    road_vehicles: int = 1
-
-
-@dataclass(frozen=True)
 class WorldSpec:
     """The world.
 
@@ -130,16 +112,16 @@ class WorldSpec:
         fires: fire sources.
         distractors: false-alarm sources.
         wind_m_s: (east, north) mean wind, m/s.
-        sun: sun and air.
-        clutter: vegetation and objects.
+        sun: sun and air (the world's own :class:`scenes.SunConfig`, validated by it).
+        clutter: vegetation and objects (:class:`scenes.ClutterConfig`).
     """
 
     terrain: TerrainSpec = field(default_factory=TerrainSpec)
     fires: tuple[FireSpec, ...] = ()
     distractors: tuple[DistractorSpec, ...] = ()
     wind_m_s: tuple[float, float] = (2.0, 1.0)
-    sun: SunSpec = field(default_factory=SunSpec)
-    clutter: ClutterSpec = field(default_factory=ClutterSpec)
+    sun: SunConfig = field(default_factory=SunConfig)
+    clutter: ClutterConfig = field(default_factory=ClutterConfig)
 
 
 @dataclass(frozen=True)
@@ -453,7 +435,12 @@ def _build(cls: type, data: Any, where: _Where) -> Any:
             kwargs[name] = _convert(hints[name], data[name], where.at(name))
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise where.at(name).error("required field is missing")
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except ScenarioError:
+        raise
+    except ValueError as exc:  # a scenes config validating itself (e.g. sun.elevation_deg)
+        raise where.error(str(exc)) from None
 
 
 def _merge(base: Any, over: Any) -> Any:
@@ -533,11 +520,7 @@ def validate(s: Scenario, where: _Where) -> None:
         inside(dw.at("position_m"), d.position_m, 5.0)
         if d.size_m is not None:
             _positive(dw.at("size_m"), d.size_m)
-    sun = where.at("world").at("sun")
-    if not 0.0 < s.world.sun.elevation_deg <= 90.0:
-        raise sun.at("elevation_deg").error(f"must be in (0, 90], got {s.world.sun.elevation_deg}")
-    _positive(sun.at("irradiance_w_m2"), s.world.sun.irradiance_w_m2, allow_zero=True)
-    _positive(sun.at("air_temperature_k"), s.world.sun.air_temperature_k)
+    # world.sun is a scenes.SunConfig: it validated itself when loaded
     c = s.world.clutter
     cw = where.at("world").at("clutter")
     _positive(cw.at("density_scale"), c.density_scale, allow_zero=True)

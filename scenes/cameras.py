@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from scenes._validation import positive
+
 _CV_TO_MJ = np.diag([1.0, -1.0, -1.0])  # OpenCV camera axes -> MuJoCo camera axes
 
 
@@ -29,10 +31,7 @@ class CameraError(ValueError):
 
 
 def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise CameraError(f"{name}: must be finite and > 0, got {value!r}")
-    return v
+    return positive(name, value, CameraError)
 
 
 @dataclass(frozen=True)

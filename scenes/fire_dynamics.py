@@ -25,6 +25,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from scenes._validation import finite, positive
 from scenes.terrain import Terrain
 
 # --- flicker -------------------------------------------------------------------------------
@@ -74,21 +75,11 @@ class GridLike(Protocol):
 
 
 def _finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise FireDynamicsError(f"{name}: need a number, got {value!r}") from exc
-    if not math.isfinite(v):
-        raise FireDynamicsError(f"{name}: must be finite, got {value!r}")
-    return v
+    return finite(name, value, FireDynamicsError)
 
 
 def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    v = _finite(name, value)
-    if v < 0.0 or (v == 0.0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise FireDynamicsError(f"{name}: must be {bound}, got {value!r}")
-    return v
+    return positive(name, value, FireDynamicsError, allow_zero=allow_zero)
 
 
 def _xy(name: str, value: object) -> np.ndarray:

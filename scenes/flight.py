@@ -62,6 +62,7 @@ from typing import Any
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from scenes._validation import finite, positive
 from scenes.terrain import Terrain
 
 _DEFAULT_SMOOTH_AGL_M = 80.0  # horizontal length over which the height profile is smoothed
@@ -176,23 +177,11 @@ class Trajectory(ABC):
 
 
 def _positive(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise FlightError(f"{name}: not a number ({value!r})") from exc
-    if not (math.isfinite(v) and v > 0.0):
-        raise FlightError(f"{name}: must be finite and > 0, got {value!r}")
-    return v
+    return positive(name, value, FlightError)
 
 
 def _finite_number(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise FlightError(f"{name}: not a number ({value!r})") from exc
-    if not math.isfinite(v):
-        raise FlightError(f"{name}: must be finite, got {value!r}")
-    return v
+    return finite(name, value, FlightError)
 
 
 def _point(name: str, value: Any, sizes: tuple[int, ...] = (2, 3)) -> np.ndarray:

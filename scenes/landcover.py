@@ -32,6 +32,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from scenes._validation import positive
 from scenes.terrain import Terrain
 
 _STEFAN_BOLTZMANN_W_M2K4 = 5.670374419e-8
@@ -344,13 +345,7 @@ def _validate_classes(values: np.ndarray, what: str) -> np.ndarray:
 
 
 def _finite_positive(value: float, what: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise LandCoverError(f"{what}: must be a finite number > 0, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0.0):
-        raise LandCoverError(f"{what}: must be finite and > 0, got {value!r}")
-    return v
+    return positive(what, value, LandCoverError)
 
 
 def _origin(origin_m: tuple[float, float], what: str) -> tuple[float, float]:

@@ -47,6 +47,8 @@ import mujoco
 import numpy as np
 import trimesh
 
+from scenes._validation import positive
+
 MATERIAL_KEYS: tuple[str, ...] = (
     "bark",
     "foliage",
@@ -172,10 +174,7 @@ def _check_material(key: str, what: str) -> None:
 
 
 def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return v
+    return positive(name, value, ValueError)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -46,6 +46,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from scenes._validation import finite
 from scenes.flight import _GaussMarkovGrid
 
 _ROTATION_TOL = 1e-6  # largest |R^T R - I| accepted as a rotation
@@ -58,13 +59,7 @@ class NavigationError(ValueError):
 
 
 def _number(name: str, value: object) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise NavigationError(f"{name}: not a number ({value!r})") from exc
-    if not math.isfinite(v):
-        raise NavigationError(f"{name}: must be finite, got {value!r}")
-    return v
+    return finite(name, value, NavigationError)
 
 
 def _sigma3(name: str, value: object) -> tuple[float, float, float]:

@@ -86,6 +86,8 @@ def test_quick_overrides_merge_into_the_file():
             "at most 10 Hz",
         ),
         (lambda d: d["fuser"].update(resolution_m=2.0), "fuser.resolution_m", "does not nest"),
+        (lambda d: d["world"].update(sun={"elevation_deg": 95}), "world.sun", "elevation_deg"),
+        (lambda d: d["world"].update(sun={"noon": True}), "world.sun.noon", "unknown key"),
         (lambda d: d["fleet"][0].update(start_m=[100, 90, -3]), r"fleet\[0\].start_m", ">= 1 m"),
         (
             lambda d: d["expect"].update({"detection.missed_fire_ids": [0, 0]}),
