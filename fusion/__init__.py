@@ -34,6 +34,7 @@ from fusion.geometry import Pose, look_at, rotation_from_euler_zyx, sample_poses
 from fusion.grid import FireGrid, GridConfig, GridGeometry, sample_elevation
 from fusion.image_expectation import GaussianImageExpectation
 from fusion.logodds import LogOddsIncrement, logit, sigmoid
+from fusion.occlusion import terrain_visibility
 from fusion.transition import SpreadModel, neighbour_rates, predict
 from fusion.unscented import sigma_points, unscented_transform
 
@@ -75,6 +76,7 @@ __all__ = [
     "sigma_points",
     "sigmoid",
     "so3_exp",
+    "terrain_visibility",
     "unscented_pixel_gaussians",
     "unscented_transform",
 ]

@@ -25,9 +25,11 @@ scenario and seed give the same metrics.
 
 Decisions (and why):
 
-* The fuser gets no rendered depth: a real IR camera has none. The grid's camera likelihood
-  then sees cells hidden behind hills as visible; the bundled hilly scenario views its alarms
-  from above (depression 40 deg or more) so that this matters little.
+* The fuser gets no rendered depth: a real IR camera has none. The bundled fuser works out
+  instead which cells the DEM hides from each camera pose estimate
+  (:func:`fusion.terrain_visibility`, ``fuser.terrain_occlusion``) and leaves them out of
+  the update; the bundled scenarios' steep views hide none of the cells they see (their
+  metrics are the same with it off).
 * The IR segmentation threshold comes from the calibration: the scenario's
   ``fuser.calibration`` when given, else the committed reference calibration
   (``scenarios/data/calibration.json``, written by ``firebench calibrate``).

@@ -34,13 +34,27 @@ rng=numpy.random.Generator)``, with ``models`` the fuser's sensor models ``{"uv"
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from fusion import AlarmConfig, AlarmTracker, FireGrid, GridConfig, GridGeometry, SpreadModel
+from fusion import (
+    AlarmConfig,
+    AlarmTracker,
+    CameraReading,
+    FireGrid,
+    GridConfig,
+    GridGeometry,
+    SpreadModel,
+    terrain_visibility,
+)
 from sensors.segmentation import FlickerBuffer, segment_ir, segment_visual
+
+# cells farther than this from a camera are not tested for occlusion (left visible): the
+# confirmer's views reach ~60 m; a 250 m radius costs ~10-30 ms a frame on a 1 m grid
+_OCCLUSION_RADIUS_M = 250.0
 
 
 class PluginError(ValueError):
@@ -133,11 +147,29 @@ class GridFuser:
             )
         )
         self.models = models
+        self.occlusion = bool(getattr(spec, "terrain_occlusion", True))
 
     def apply(self, reading: Any) -> None:
-        """Bayes' update of the grid with one reading (eqs. 1-4)."""
+        """Bayes' update of the grid with one reading (eqs. 1-4).
+
+        A camera reading without its own visibility mask or depth gets one from the grid's
+        DEM (:func:`fusion.terrain_visibility` from its pose estimate) when the spec's
+        ``terrain_occlusion`` is on: cells behind a ridge are not updated.
+        """
         if reading.time_s < self.grid.time_s:  # late but within the network's window
             reading = _retimed(reading, self.grid.time_s)
+        if (
+            self.occlusion
+            and isinstance(reading, CameraReading)
+            and reading.visibility is None
+            and reading.depth_m is None
+        ):
+            vis = terrain_visibility(
+                self.grid.geometry,
+                reading.pose.position_m,
+                radius_m=min(reading.model.range_m, _OCCLUSION_RADIUS_M),
+            )
+            reading = dataclasses.replace(reading, visibility=vis)
         self.grid.apply(reading, self.rng)
 
     def advance_to(self, time_s: float) -> None:
@@ -168,8 +200,6 @@ _METHODS = {
 
 def _retimed(reading: Any, time_s: float) -> Any:
     """A reading stamped at ``time_s`` (a message that arrived after the grid moved on)."""
-    import dataclasses
-
     return dataclasses.replace(reading, time_s=time_s)
 
 

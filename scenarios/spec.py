@@ -282,6 +282,8 @@ class FuserSpec:
         gate_m: association gate of alarms, metres.
         uv_pose_samples: samples of eq. (7) for the UV reading's pose uncertainty (0: neglect
             it, as the paper does for MARVIN).
+        terrain_occlusion: the bundled fuser leaves out of each camera update the cells that
+            the DEM hides from the camera (:func:`fusion.terrain_visibility`).
         calibration: a ``calibration.json`` whose measured rates the fuser uses instead of
             Table 1 (relative to the scenario file); None: Table 1.
         fuser: import path ``package.module:Name`` of the fuser (None: firebench's grid).
@@ -297,6 +299,7 @@ class FuserSpec:
     confirm_evaluations: int = 3
     gate_m: float = 10.0
     uv_pose_samples: int = 0
+    terrain_occlusion: bool = True
     calibration: str | None = None
     fuser: str | None = None
     segmenter: str | None = None

@@ -66,3 +66,34 @@ def test_make_plugins_builds_the_named_classes_with_the_scenario_models():
         seg2.ir_threshold_counts
         == load_calibration(REFERENCE_CALIBRATION).meta["ir_threshold_counts"]
     )
+
+
+def test_grid_fuser_leaves_cells_behind_a_ridge_alone():
+    """A camera low in front of a 10 m wall sees an empty image: the cells before the wall lose
+    probability, the cells behind it keep their prior with terrain occlusion on (and lose it
+    with it off)."""
+    import dataclasses
+
+    from fusion import IR_CAMERA, CameraReading, PinholeCamera, Pose, look_at
+
+    z = np.zeros((40, 120))
+    z[:, 60:62] = 10.0
+    geo = GridGeometry((0.0, 0.0), 1.0, z)
+    s = prepare("paper_field_test", quick=True)
+    eye = np.array([20.0, 20.0, 6.0])
+    pose = Pose(look_at(eye, np.array([80.0, 20.0, 0.0])), eye)
+    cam = PinholeCamera.from_fov(160, 120, 60.0)
+    reading = CameraReading(1.0, np.zeros((120, 160), bool), cam, pose, np.eye(6) * 1e-8, IR_CAMERA)
+    results = {}
+    for occlusion in (True, False):
+        spec = dataclasses.replace(s.fuser, terrain_occlusion=occlusion)
+        fus = GridFuser(geometry=geo, spec=spec, models={}, rng=np.random.default_rng(0))
+        fus.apply(reading)
+        results[occlusion] = fus.probability()
+    prior = s.fuser.prior
+    before = (slice(15, 25), slice(40, 55))
+    behind = (slice(15, 25), slice(66, 90))
+    for occlusion in (True, False):
+        assert results[occlusion][before].max() < prior  # seen, no fire
+    assert np.allclose(results[True][behind], prior)  # hidden: untouched
+    assert results[False][behind].max() < prior  # treated as seen
