@@ -385,7 +385,6 @@ def run_calibration(
     train = _ir_training_frames(ref, seed, ir_model, streams[5:], say)
     test = ir_frames
     n_train = len(train)
-    n_train_worlds = ref.ir_training_worlds
     in_view = [bool(m.any()) for _, m in train]
     if any(in_view) and not all(in_view):
         threshold: int | None = select_ir_frame_threshold(
@@ -410,7 +409,7 @@ def run_calibration(
             "seed": seed,
             "ir_threshold_counts": None if threshold is None else int(threshold),
             "ir_training_frames": n_train,
-            "ir_training_worlds": max(1, n_train_worlds),
+            "ir_training_worlds": max(1, ref.ir_training_worlds),
             "models": {
                 "uv": _jsonable(uv_model),
                 "ir": _jsonable(ir_model),

@@ -287,7 +287,6 @@ class MissionLog:
     readings: dict = field(default_factory=lambda: {"uv": [], "ir": [], "visual": []})
     status_changes: list = field(default_factory=list)  # (time_s, alarm id, status)
     fire_truth: list = field(default_factory=list)  # (time_s, {fire id: (3,) centre or None})
-    fire_starts: dict = field(default_factory=dict)
     paths: dict = field(default_factory=dict)  # vehicle -> list of (t, x, y, z)
     snapshots: list = field(default_factory=list)  # (time_s, label, probability, footprint)
     frames: list = field(default_factory=list)  # sample sensor frames for the report
@@ -440,7 +439,6 @@ class _Mission:
         self.geometry = grid_geometry(s, self.world)
         self.seg, self.fus, self.models = make_plugins(s, self.geometry, segmenter, fuser)
         self.log = MissionLog(s, self.geometry)
-        self.log.fire_starts = {f.id: f.start_s for f in s.world.fires}
         self.dataset = dataset
         self.media = media  # video frames and sample frames for a report
         # streams: network, UV tube, IR camera, visual camera (the navigation errors are drawn

@@ -146,7 +146,6 @@ class GridFuser:
                 gate_m=spec.gate_m,
             )
         )
-        self.models = models
         self.occlusion = bool(getattr(spec, "terrain_occlusion", True))
 
     def apply(self, reading: Any) -> None:

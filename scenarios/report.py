@@ -12,7 +12,8 @@ Written next to ``metrics.json`` by :func:`write_run`:
 * ``frames.png``: sample sensor frames beside their segmentation and ground truth;
 * ``mission.avi``: the mission as a video (the confirmer's latest sensor view beside the
   evolving grid, one frame per 2 simulated seconds, MJPG);
-* ``report.html``: all of it, images embedded (base64), the metrics and expectations as tables.
+* ``report.html``: all of it, images embedded (base64), the metrics, the expectations and the
+  confirmer's visits (dispatched, left, monitoring) as tables.
 
 Everything is written to a temporary name and renamed, so a failed run leaves no half file.
 """
@@ -223,6 +224,8 @@ def write_report(log: MissionLog, metrics: dict, failures: list[str], out: Path)
         _table(list(metrics["sensors"].items())),
         "<h2>Consistency</h2>",
         _table(list(metrics["consistency"].items())),
+        "<h2>Confirmer</h2>",
+        _table([(f"{t:.1f} s", f"alarm {aid}: {event}") for t, aid, event in log.visits]),
         "<h2>Time</h2>",
         _table(
             [
