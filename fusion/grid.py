@@ -26,7 +26,6 @@ from fusion.errors import FusionInputError, GridFileError
 from fusion.logodds import (
     LOGODDS_DTYPE,
     LogOddsIncrement,
-    add_clamped,
     bounds_from_probability,
     logit,
     sigmoid,
@@ -210,12 +209,16 @@ class GridConfig:
         p_max: upper clamp of cell probabilities, in [prior, 1).
         time_tolerance_s: a reading may be stamped up to this much before the grid's clock
             (network latency); it is then applied at the grid's time. Older readings are errors.
+        max_gap_s: a reading stamped more than this after the grid's clock is an error (a
+            time stamp on another clock, such as epoch seconds on a grid that starts at 0);
+            default one week, far beyond any mission.
     """
 
     prior: float = 0.01
     p_min: float = 1e-4
     p_max: float = 1.0 - 1e-4
     time_tolerance_s: float = 0.5
+    max_gap_s: float = 7 * 86400.0
 
     def __post_init__(self) -> None:
         prior = probability("grid.prior", self.prior, open_interval=True)
@@ -225,6 +228,54 @@ class GridConfig:
                 f"grid.prior: {prior} must lie within [p_min, p_max] = [{self.p_min}, {self.p_max}]"
             )
         positive("grid.time_tolerance_s", self.time_tolerance_s, allow_zero=True)
+        positive("grid.max_gap_s", self.max_gap_s)
+
+
+class _Instant:
+    """The readings of one instant on a grid (:meth:`FireGrid._add`): base and running sum.
+
+    ``base`` holds the log-odds from before the instant, ``total`` the sum of its increments
+    and ``written`` the clamped value last written, for the cells in ``touched``. A cell whose
+    log-odds no longer equals ``written`` was changed from outside and starts afresh. The
+    arrays are kept from instant to instant; a new instant clears only the windows the last
+    one touched.
+    """
+
+    def __init__(self, shape: tuple[int, int]) -> None:
+        self.key: tuple[float, float] | None = None
+        self.base = np.zeros(shape, LOGODDS_DTYPE)
+        self.total = np.zeros(shape, np.float64)
+        self.written = np.zeros(shape, LOGODDS_DTYPE)
+        self.touched = np.zeros(shape, bool)
+        self._windows: list[tuple[slice, slice]] = []
+
+    def start(self, key: tuple[float, float]) -> None:
+        """Begin a new instant (nothing touched yet)."""
+        for win in self._windows:
+            self.touched[win] = False
+        self._windows.clear()
+        self.key = key
+
+    def add(
+        self,
+        logodds: np.ndarray,
+        rows: slice,
+        cols: slice,
+        values: np.ndarray,
+        bounds: tuple[float, float],
+    ) -> None:
+        """Add one increment over a window and write ``clamp(base + total)`` there."""
+        cur = logodds[rows, cols]
+        base, total = self.base[rows, cols], self.total[rows, cols]
+        written, touched = self.written[rows, cols], self.touched[rows, cols]
+        fresh = ~touched | (cur != written)
+        base[fresh] = cur[fresh]
+        total[fresh] = 0.0
+        touched[...] = True
+        self._windows.append((rows, cols))
+        total += values  # float64 sum of finite float32 ratios: no overflow
+        np.clip(base + total, bounds[0], bounds[1], out=cur, casting="same_kind")  # eq. (6)
+        written[...] = cur
 
 
 @dataclass(eq=False)
@@ -261,6 +312,7 @@ class FireGrid:
         self._predictor = (
             None if self.spread is None else _transition.Predictor(self.spread, self.geometry)
         )
+        self._instant: _Instant | None = None
 
     # -- state -------------------------------------------------------------------------------
     def probability(self) -> np.ndarray:
@@ -292,6 +344,12 @@ class FireGrid:
             raise FusionInputError(
                 f"time_s: reading at {t:.3f} s is older than the grid clock {self.time_s:.3f} s "
                 f"by more than time_tolerance_s={self.config.time_tolerance_s}"
+            )
+        if t - self.time_s > self.config.max_gap_s:
+            raise FusionInputError(
+                f"time_s: reading at {t:.6g} s is {t - self.time_s:.6g} s after the grid clock "
+                f"{self.time_s:.6g} s, more than max_gap_s={self.config.max_gap_s:g} (a time "
+                "stamp on another clock, e.g. epoch seconds on a grid that starts at 0?)"
             )
         return t
 
@@ -338,10 +396,22 @@ class FireGrid:
         self._add(increment)
 
     def _add(self, inc: LogOddsIncrement) -> None:
+        """Eq. (6): readings of one instant add their log ratios, and the sum is clamped once.
+
+        An instant is one time stamp applied at one grid time (no prediction between). The
+        log-odds from before the instant and the instant's running sum are kept for the cells
+        it touched, so the clamped result does not depend on the order of its readings:
+        ``(+3, -3)`` and ``(-3, +3)`` at the clamp both give the value before them.
+        """
         if inc.values.size == 0:
             return
         rows, cols = inc.window
-        add_clamped(self.logodds[rows, cols], inc.values, *self.bounds)
+        key = (self.time_s, float(inc.time_s))
+        if self._instant is None:
+            self._instant = _Instant(self.geometry.shape)
+        if self._instant.key != key:
+            self._instant.start(key)
+        self._instant.add(self.logodds, rows, cols, inc.values, self.bounds)
 
     # -- alarms, eq. (16) ----------------------------------------------------------------------
     def alarms(self, threshold: float = 0.5) -> list[AlarmRegion]:
@@ -371,6 +441,7 @@ class FireGrid:
                     self.config.p_min,
                     self.config.p_max,
                     self.config.time_tolerance_s,
+                    self.config.max_gap_s,
                 ]
             ),
             "spread_keys": np.array(sorted(spread), dtype=str),
@@ -425,8 +496,10 @@ class FireGrid:
                     data["elevation_m"],
                     float(data["elevation_sigma_m"]),
                 )
-                prior, p_min, p_max, tol = (float(v) for v in data["config"])
-                config = GridConfig(prior, p_min, p_max, tol)
+                values = [float(v) for v in np.atleast_1d(data["config"])]
+                if len(values) not in (4, 5):  # files before max_gap_s have 4
+                    raise GridFileError(f"{path}: config has {len(values)} values, expected 5")
+                config = GridConfig(*values)
                 keys = [str(k) for k in data["spread_keys"]]
                 spread = (
                     _transition.SpreadModel.from_dict(

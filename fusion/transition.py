@@ -1,28 +1,63 @@
-"""Transition models for the prediction step, eq. (5).
+"""Transition model of the prediction step, eq. (5): a fire front that moves at its rate.
 
 Eq. (5) predicts each cell from the previous grid through transition probabilities
-``p(h_{i,k+1} | h_{j,k})`` between neighbouring cells. The paper uses an isotropic smoothing
-("equal probability of the fire propagating in all directions") and notes that wind and slope
-may be included. Here the transition is a *spread kernel* over the 8 neighbours ``j`` of cell
-``i``: during a short step ``delta`` a fire at ``j`` crosses into ``i`` with probability
-``a_ij = 1 - exp(-delta * R_ij / l_ij)``, where ``l_ij`` is the centre distance and ``R_ij`` a
-rate of spread (m/s):
+``p(h_{i,k+1} | h_{j,k})`` between neighbouring cells; the paper smooths isotropically and notes
+that wind and slope may be included. The model here is derived from what a fire does rather
+than from a smoothing kernel.
 
-    R_ij = R0 * exp(c_w * U * cos(psi_ij)) * exp(c_s * slope_ij_deg)
+**The event.** Cell ``i`` burns at ``t + delta`` if it burned at ``t`` or if the fire reached
+it from a burning neighbour ``j`` during ``delta``: ``h_i' = h_i OR (h_j AND reach_ij)`` over
+the 8 neighbours. A single spreading fire burns a *connected, growing* footprint, so the events
+"``j`` burns" along the way out from the fire are nested (whoever burns farther out, burns
+nearer in too). For nested events the probability of a union is the largest of them, the
+Frechet-Hoeffding lower bound ``P(A or B) >= max(P(A), P(B))``, attained exactly. The noisy-OR
+``1 - prod_j (1 - a_ij p_j)`` is the opposite assumption (neighbours burn independently): its
+independent paths add up and its front runs several times too fast (a trial at ``R0 = 0.1``
+m/s reached 12 m after 25 s instead of 2.5 m). A linear smoothing ``sum_j a_ij p_j`` is
+diffusion: a front that moves as ``sqrt(t)``, not at a rate.
 
-with ``psi_ij`` the angle between the direction ``j -> i`` and the direction the wind blows to
-(speed ``U``), and ``slope_ij_deg`` the terrain angle climbing from ``j`` to ``i``. The slope
-factor's default ``c_s = ln(2)/10`` per degree is McArthur's rule that a fire's rate of spread
-doubles for every 10 degrees of upslope (and halves downslope).
+**The prediction (eq. 5).** With the fire crossing from ``j`` to ``i`` in ``l_ij / R_ij``
+seconds (``l_ij`` the centre distance, ``R_ij`` the rate of spread in that direction), the
+fraction of the step ``j -> i`` that the front covers in a sub-step ``delta`` is
+``a_ij = delta R_ij / l_ij <= 1`` and, with the cell's probability read as linear between
+centres (the front lies between them), one sub-step is
 
-The smoothed probability is ``q_i = (1 - sum_j a_ij) p_i + sum_j a_ij p_j`` (eq. 5 with the
-weights as transition probabilities). A fire, once there, keeps burning within a mission, so
-prediction never lowers a cell: ``p_i' = max(p_i, q_i)``. The model therefore spreads
-probability from likely fires to their neighbours (faster downwind and uphill), leaves a
-uniform background unchanged, keeps every value within the range of its neighbourhood (so
-inside (0, 1)), and is the identity for ``dt = 0``. Long steps are split into sub-steps with
-``sum_j a_ij <= 0.5`` so that the result does not depend on how time is sliced beyond the
-accuracy of that split.
+    p_i' = p_i + max_j a_ij (p_j - p_i)^+                          (eq. 5, upwind form)
+
+a convex combination ``(1 - a) p_i + a p_j`` with the single upwind neighbour ``j`` that feeds
+``i`` most, i.e. eq. (5) with transition probabilities that depend on the grid. It is the
+first-order upwind (Godunov) scheme of the level-set equation ``dp/dt = R(n) |grad p|`` used
+for fire fronts (Mallet, Keyes and Fendell 2009, *Computers & Mathematics with Applications*
+58; Mandel et al. 2011, *Geosci. Model Dev.* 4, WRF-SFIRE): every level set of ``p`` moves
+outward along its normal ``n`` at the speed ``max_j R_j (e_j . n)^+``, with ``e_j`` the unit
+vector of the step ``j -> i``. In the 8 neighbour directions that is exactly ``R_j``; in
+between it is at least ``R cos(22.5 deg) = 0.924 R`` (isotropic case), so the front of a
+point fire is the octagon through the 8 points ``R_j t e_j``. The scheme smears the front
+(numerical diffusion: the profile along the front's normal widens as the square root of the
+distance run, ``sqrt(x l)``) but moves its ``p = 1/2`` level at ``R``; measured by
+``firebench bench fusion`` (``spread.front_speed_over_r0``) and tested in eight directions.
+
+**Rates.** ``R_ij = R0 exp(c_w U cos(psi_ij)) exp(c_s slope_ij_deg)`` with ``psi_ij`` the angle
+between the step ``j -> i`` and the direction the wind blows to (speed ``U``), and
+``slope_ij_deg`` the terrain angle climbing from ``j`` to ``i``. Front speeds are therefore
+``R0 exp(c_w U)`` downwind and ``R0 exp(-c_w U)`` upwind (ratio ``exp(2 c_w U)``) as long as
+the upwind vertex stays on the octagon (``c_w U <= ln(sqrt 2) / (1 - cos 45 deg) = 1.18``;
+beyond it the diagonal neighbours carry the upwind front, a little faster). The slope factor's
+default ``c_s = ln(2) / 10`` per degree is McArthur's rule that a fire's rate of spread
+doubles for every 10 degrees of upslope (and halves downslope); on slopes ``l_ij`` is the
+distance along the terrain surface, so ``R`` is a speed over the ground, as a rate of spread
+is measured.
+
+**Properties.** A uniform grid is left bit-identical, and so is every cell with no higher
+neighbour (a background never drifts, whatever the mission's length); a cell never goes down
+(a fire keeps burning within a mission) and never exceeds the largest probability of its
+neighbourhood, so prediction alone cannot raise an alarm that the evidence has not already
+raised: over a 30-minute mission a bump of the background grows in area by ``R0`` times 30
+minutes around it, never in height. ``dt = 0`` is the identity. Long steps are split into
+sub-steps with ``a_ij <= 1`` (the scheme's stability limit; the split stops early once a
+sub-step changes nothing). A gap longer than the front needs to cross the grid
+(:func:`crossing_time_s`) takes the model's closed-form limit, the grid's largest probability
+everywhere, so the work of a prediction is bounded by the grid's size whatever the gap.
 """
 
 from __future__ import annotations
@@ -47,13 +82,13 @@ NEIGHBOUR_OFFSETS: tuple[tuple[int, int], ...] = (
     (1, 0),
     (1, 1),
 )
-_MAX_STEP_FRACTION = 0.5  # largest total crossing probability per sub-step
+_MAX_STEP_FRACTION = 1.0  # largest a_ij per sub-step: the upwind scheme's stability limit
 _MCARTHUR_SLOPE_PER_DEG = math.log(2.0) / 10.0  # rate doubles per 10 degrees upslope
 
 
 @dataclass(frozen=True)
 class SpreadModel:
-    """Parameters of the spread kernel (see module docstring).
+    """Parameters of the spread model (see module docstring).
 
     Attributes:
         rate_of_spread_mps: ``R0``, the no-wind flat-ground rate of spread, m/s (> 0).
@@ -81,6 +116,12 @@ class SpreadModel:
         )
         if not math.isfinite(self.wind_from_deg):
             raise FusionInputError(f"spread.wind_from_deg: not finite ({self.wind_from_deg})")
+        factor = self.wind_coefficient_s_per_m * self.wind_speed_mps
+        if factor > 50.0:  # exp(50) ~ 5e21: a rate ratio no fire has
+            raise FusionInputError(
+                f"spread: wind_coefficient_s_per_m * wind_speed_mps = {factor:.3g} > 50 "
+                "(the wind factor exp(c_w U) would overflow the sub-step count)"
+            )
 
     def to_dict(self) -> dict[str, float]:
         """Plain numbers for saving with a grid."""
@@ -98,6 +139,22 @@ class SpreadModel:
             kw["slope_aware"] = bool(kw["slope_aware"])
         return SpreadModel(**kw)  # type: ignore[arg-type]
 
+    def front_speed_mps(self, direction_deg: float, slope_deg: float = 0.0) -> float:
+        """Documented front speed of the model towards a compass bearing (module docstring).
+
+        ``R0 exp(c_w U cos(psi)) exp(c_s slope)``, the rate of the neighbour step in that
+        direction; ``slope_deg`` is the upslope angle along it (when ``slope_aware``).
+        """
+        to = math.radians(direction_deg)
+        wind_to = math.radians(self.wind_from_deg + 180.0)
+        cos_psi = math.cos(to - wind_to)
+        r = self.rate_of_spread_mps * math.exp(
+            self.wind_coefficient_s_per_m * self.wind_speed_mps * cos_psi
+        )
+        if self.slope_aware:
+            r *= math.exp(self.slope_coefficient_per_deg * slope_deg)
+        return r
+
 
 def neighbour_rates(
     model: SpreadModel, resolution_m: float, elevation_m: np.ndarray | None = None
@@ -111,7 +168,8 @@ def neighbour_rates(
 
     Returns:
         (8, 1, 1) float64 rates when the model is uniform over the grid, else (8, ny, nx),
-        in the order of :data:`NEIGHBOUR_OFFSETS`.
+        in the order of :data:`NEIGHBOUR_OFFSETS`. On slopes ``l_ij`` is the distance along
+        the terrain between the two centres.
     """
     phi = math.radians(model.wind_from_deg)
     wind_to = np.array([-math.sin(phi), -math.cos(phi)])  # (east, north) unit vector
@@ -132,12 +190,17 @@ def neighbour_rates(
     z = np.asarray(elevation_m, dtype=np.float64)
     zp = np.pad(z, 1, mode="edge")
     ny, nx = z.shape
-    slope = np.empty((8, ny, nx))
+    factor = np.empty((8, ny, nx))
     for k, (dr, dc) in enumerate(NEIGHBOUR_OFFSETS):
         z_src = zp[1 + dr : 1 + dr + ny, 1 + dc : 1 + dc + nx]
         length = resolution_m * math.hypot(dr, dc)
-        slope[k] = np.degrees(np.arctan((z - z_src) / length))
-    return out * np.exp(model.slope_coefficient_per_deg * slope)
+        rise = z - z_src
+        slope_deg = np.degrees(np.arctan(rise / length))
+        # map distance -> surface distance: the rate is a speed over the ground
+        factor[k] = np.exp(model.slope_coefficient_per_deg * slope_deg) * (
+            length / np.hypot(length, rise)
+        )
+    return out * factor
 
 
 def _sigmoid32(l: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -169,47 +232,69 @@ def predict(
     dt = positive("dt_s", dt_s, allow_zero=True)
     if dt == 0.0 or logodds.size == 0:
         return
-    n_steps, a = crossing_probabilities(rates, dt)
+    n_steps, a = crossing_probabilities(rates, dt, logodds.shape)
     predict_steps(logodds, a, n_steps, bounds)
 
 
-def crossing_probabilities(rates: np.ndarray, dt_s: float) -> tuple[int, np.ndarray]:
-    """Sub-step count and per-sub-step crossing probabilities ``a_ij`` (float32) for ``dt_s``."""
-    total = float(np.max(np.sum(rates, axis=0)))
+def crossing_time_s(rates: np.ndarray, shape: tuple[int, int]) -> float:
+    """Time after which the front has reached every cell from every other, seconds.
+
+    Any cell is at most ``max(ny, nx)`` neighbour steps from any other, and no step takes
+    longer than ``1 / min(rates)``: beyond this time the model's solution is the grid's
+    largest probability everywhere (the reach of the fire covers the grid).
+    """
+    return max(shape) / float(np.min(rates))
+
+
+def crossing_probabilities(
+    rates: np.ndarray, dt_s: float, shape: tuple[int, int] | None = None
+) -> tuple[int, np.ndarray]:
+    """Sub-step count and per-sub-step fractions ``a_ij`` (float32) for ``dt_s``.
+
+    ``n = 0`` means the gap is beyond :func:`crossing_time_s` of a grid of ``shape``: the
+    prediction is then its limit (every cell takes the grid's largest probability).
+    """
+    if shape is not None and dt_s >= crossing_time_s(rates, shape):
+        return 0, np.zeros_like(rates, dtype=np.float32)
+    total = float(np.max(rates))
     n_steps = max(1, math.ceil(dt_s * total / _MAX_STEP_FRACTION))
-    return n_steps, (-np.expm1(-rates * (dt_s / n_steps))).astype(np.float32)
+    return n_steps, np.minimum(rates * (dt_s / n_steps), 1.0).astype(np.float32)
 
 
 def predict_steps(
     logodds: np.ndarray, a: np.ndarray, n_steps: int, bounds: tuple[float, float]
 ) -> None:
-    """``n_steps`` sub-steps of eq. (5) with crossing probabilities ``a`` (8, 1|ny, 1|nx)."""
+    """``n_steps`` sub-steps of eq. (5) with fractions ``a`` (8, 1|ny, 1|nx); 0: the limit.
+
+    Only cells that gain probability are rewritten, so every other cell keeps its log-odds
+    bit for bit (no round-off drift of a background).
+    """
+    if n_steps == 0:  # beyond the crossing time: the fire's reach covers the grid
+        logodds[...] = logodds.max()
+        return
     uniform = a.shape[1:] == (1, 1)
-    p = np.empty_like(logodds)
-    q = np.empty_like(logodds)
-    tmp = np.empty_like(logodds)
-    if uniform:
-        kernel = np.zeros((3, 3), np.float32)
-        for k, (dr, dc) in enumerate(NEIGHBOUR_OFFSETS):
-            kernel[1 + dr, 1 + dc] = a[k, 0, 0]
-        kernel[1, 1] = 1.0 - kernel.sum()
-    else:
-        keep = (1.0 - a.sum(axis=0)).astype(np.float32)
     ny, nx = logodds.shape
+    p = np.empty_like(logodds)
+    gain = np.empty_like(logodds)
+    tmp = np.empty_like(logodds)
     for _ in range(n_steps):
         _sigmoid32(logodds, p)
-        if uniform:
-            cv2.filter2D(p, -1, kernel, dst=q, borderType=cv2.BORDER_REPLICATE)
-        else:
-            padded = cv2.copyMakeBorder(p, 1, 1, 1, 1, cv2.BORDER_REPLICATE)
-            np.multiply(keep, p, out=q)
-            for k, (dr, dc) in enumerate(NEIGHBOUR_OFFSETS):
-                src = padded[1 + dr : 1 + dr + ny, 1 + dc : 1 + dc + nx]
-                np.multiply(a[k], src, out=tmp)
-                np.add(q, tmp, out=q)
-        _logit32_inplace(q, tmp)
-        np.maximum(logodds, q, out=logodds)  # a fire does not disappear by prediction
-        np.clip(logodds, bounds[0], bounds[1], out=logodds)
+        padded = cv2.copyMakeBorder(p, 1, 1, 1, 1, cv2.BORDER_REPLICATE)  # no inflow at edges
+        gain.fill(0.0)
+        for k, (dr, dc) in enumerate(NEIGHBOUR_OFFSETS):
+            src = padded[1 + dr : 1 + dr + ny, 1 + dc : 1 + dc + nx]
+            np.subtract(src, p, out=tmp)
+            np.multiply(tmp, a[k, 0, 0] if uniform else a[k], out=tmp)
+            np.maximum(gain, tmp, out=gain)  # eq. (5): the upwind neighbour, max_j a_ij dp
+        moved = gain > 0.0
+        if not moved.any():
+            return
+        np.add(p, gain, out=p)
+        np.minimum(p, np.float32(1.0), out=p)
+        _logit32_inplace(p, tmp)
+        np.clip(p, bounds[0], bounds[1], out=p)
+        np.maximum(p, logodds, out=p)  # float32 round trip: never below the cell's value
+        np.copyto(logodds, p, where=moved)
 
 
 class Predictor:
@@ -223,18 +308,18 @@ class Predictor:
             geometry.resolution_m,  # type: ignore[attr-defined]
             geometry.elevation_m if model.slope_aware else None,  # type: ignore[attr-defined]
         )
-
+        self.shape = tuple(geometry.shape)  # type: ignore[attr-defined]
         self._cache: tuple[float, int, np.ndarray] | None = None
 
     def predict(self, logodds: np.ndarray, dt_s: float, bounds: tuple[float, float]) -> None:
         """Eq. (5) in place over ``dt_s`` seconds.
 
-        The crossing probabilities of the last ``dt_s`` are kept: readings at a fixed rate then
+        The sub-step fractions of the last ``dt_s`` are kept: readings at a fixed rate then
         skip recomputing them (which matters for the slope-aware, per-cell model).
         """
         dt = positive("dt_s", dt_s, allow_zero=True)
         if dt == 0.0 or logodds.size == 0:
             return
         if self._cache is None or self._cache[0] != dt:
-            self._cache = (dt, *crossing_probabilities(self.rates, dt))
+            self._cache = (dt, *crossing_probabilities(self.rates, dt, self.shape))
         predict_steps(logodds, self._cache[2], self._cache[1], bounds)

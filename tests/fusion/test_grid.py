@@ -283,3 +283,47 @@ def test_non_numeric_time_and_sample_count_name_the_field():
         FireSensorReading(
             0.0, True, down_pose(0, 0, 10), pose_covariance=np.eye(6), pose_samples=2.5
         )
+
+
+def _flat_increment(t, value, shape=(40, 50)):
+    return LogOddsIncrement(t, 0, 0, np.full(shape, value, np.float32))
+
+
+def test_same_instant_readings_are_one_sum_then_clamped_whatever_their_order():
+    hi = small_grid().bounds[1]
+    ends = []
+    for order in ((3.0, -3.0), (-3.0, 3.0)):
+        g = small_grid()
+        g.logodds[...] = hi  # saturated
+        for v in order:
+            g.apply_increment(_flat_increment(1.0, v))
+        ends.append(g.logodds.copy())
+    np.testing.assert_array_equal(ends[0], ends[1])
+    np.testing.assert_allclose(ends[0], hi)  # eq. (6): +3 - 3 = 0 at one instant
+
+
+def test_readings_at_different_instants_clamp_in_turn():
+    g = small_grid()
+    hi = g.bounds[1]
+    g.logodds[...] = hi
+    g.apply_increment(_flat_increment(1.0, 3.0))  # clamped at the first instant
+    g.apply_increment(_flat_increment(2.0, -3.0))  # a later instant starts from the clamp
+    np.testing.assert_allclose(g.logodds, np.float32(hi - 3.0), atol=1e-5)
+
+
+def test_same_instant_sum_notices_outside_changes():
+    g = small_grid()
+    g.apply_increment(_flat_increment(1.0, 2.0))
+    g.logodds[...] = 0.0  # changed by hand between two readings of one instant
+    g.apply_increment(_flat_increment(1.0, 1.0))
+    np.testing.assert_allclose(g.logodds, 1.0)
+
+
+def test_a_long_gap_is_bounded_and_an_absurd_one_is_an_error():
+    g = small_grid(spread=SpreadModel(rate_of_spread_mps=0.1))
+    g.logodds[20, 20] = g.bounds[1]
+    g.predict_to(86400.0)  # one day: beyond the crossing time, the closed-form limit
+    assert np.all(g.logodds == g.bounds[1])
+    with pytest.raises(FusionInputError, match="max_gap_s"):
+        g.apply(reading(1.7e9, True))
+    assert g.time_s == 86400.0
