@@ -7,6 +7,11 @@ import numpy as np
 from fusion._validation import positive, probability
 from fusion.errors import FusionInputError
 
+#: Default clip of P_D, P_F to ``[epsilon, 1 - epsilon]``: Table 1 prints whole per cent, so a
+#: rate printed as 100 % (0 %) may hide a miss (false-alarm) rate up to 0.5 %; the clip takes
+#: that largest rate the table allows (see :mod:`fusion.camera`).
+TABLE_1_EPSILON = 0.005
+
 
 def validate_detector(
     prefix: str, p_d: float, p_f: float, p_edge: float | None, taper: float, epsilon: float

@@ -1,9 +1,34 @@
 """Alarms from the grid, paper section 3.4, eq. (16), and their tracking over time.
 
 Every ``period_s`` seconds the cells with probability over a threshold are taken; each
-8-connected set ``R`` of them is an alarm. Its position is the probability-weighted mean of the
-cells' 3D centres (eq. 16), its uncertainty the probability-weighted second central moments of
-the same cells, plus its mass ``sum p`` and peak ``max p``.
+8-connected set ``R`` of them is an alarm, with its mass ``sum p`` and peak ``max p``. Its
+position is the probability-weighted mean of eq. (16) and its uncertainty the second moments
+("it can be obtained an estimation of the uncertainty on the computed position from the second
+order moments of the region R"), computed so that they describe where the fire may be:
+
+1. **The blob, not its cut.** The cells over the threshold are the top of a blob; their
+   moments shrink it (a Gaussian blob cut at its half-height keeps a third of its variance).
+   The moments are taken over the region's *support*: the cells reached from ``R`` going
+   downhill (8-connected, probability never rising along the way) while the probability stays
+   above the grid's ``background`` (its prior: a cell at or below it carries no evidence of
+   fire), with weights ``p - background``. Growing stops where the ground rises again, so a
+   neighbouring blob is not swallowed, and within ``_GROW_MAX_CELLS`` of the region.
+2. **The cell's own extent.** A cell says "fire somewhere in this square": each cell is a
+   uniform square on its terrain plane (``res^2 / 12`` per horizontal axis, the slope carrying
+   it into ``z``) plus the DEM error, and the support's covariance is that of the mixture of
+   those squares (:func:`cell_covariance`). A one-cell alarm has covariance ``res^2 / 12``.
+3. **The grid's border.** Where the support touches the border, the blob goes on outside,
+   unseen. The missing part is completed by central symmetry about the blob's peak (the vertex
+   of a quadratic fitted to the log-weights around the top cell; on a saturated plateau, the
+   centre of its cells within 0.5 of the top log-odds): each support cell
+   whose mirror image falls outside the grid adds that image with its weight. For a centrally
+   symmetric blob (a Gaussian at any orientation) cut by one border this restores the mean and
+   covariance; in a corner only the quadrant opposite the inside one comes back (covariance
+   within ~30 %), and a saturated plateau cut by the border keeps a bias (its peak is
+   ill-defined).
+
+With ``background=None`` the statistics are eq. (16) as written: the cells of ``R`` weighted
+by ``p``, their centres as points.
 
 Tracking rule (:class:`AlarmTracker`):
 
@@ -31,17 +56,22 @@ from fusion._validation import positive, probability
 from fusion.errors import FusionInputError
 from fusion.logodds import logit
 
+_GROW_MAX_CELLS = 50  # the support reaches at most this many cells beyond its region
+_PEAK_BAND = 0.5  # log-odds below the top that still count as the peak (border completion)
+
 
 @dataclass(frozen=True, eq=False)
 class AlarmRegion:
     """One connected high-probability region of the grid (eq. 16).
 
     Attributes:
-        cells: (n,) flat indices (``row * nx + col``) of the region's cells.
-        mean_m: (3,) probability-weighted mean position, world metres (eq. 16).
-        covariance_m2: (3, 3) probability-weighted covariance of the cell positions, m^2.
-        mass: sum of the cells' probabilities (expected number of burning cells).
+        cells: (n,) flat indices (``row * nx + col``) of the region's cells (over threshold).
+        mean_m: (3,) position estimate, world metres (eq. 16 over the support).
+        covariance_m2: (3, 3) covariance of the fire's position, m^2 (module docstring).
+        mass: sum of the region's cell probabilities (expected number of burning cells).
         peak: largest cell probability.
+        support_cells: number of cells the moments were taken over (region and its slopes).
+        at_border: whether the support touches the grid's border (completed by symmetry).
     """
 
     cells: np.ndarray
@@ -49,6 +79,8 @@ class AlarmRegion:
     covariance_m2: np.ndarray
     mass: float
     peak: float
+    support_cells: int = 0
+    at_border: bool = False
 
     @property
     def n_cells(self) -> int:
@@ -56,22 +88,144 @@ class AlarmRegion:
         return int(self.cells.size)
 
 
+def cell_covariance(
+    resolution_m: float, gradient_x: np.ndarray, gradient_y: np.ndarray, elevation_sigma_m: float
+) -> np.ndarray:
+    """Covariances (N, 3, 3) of a point uniform over each cell on its terrain plane.
+
+    Horizontal variance ``res^2 / 12`` per axis; ``z = z_i + g . dxy`` carries it into the
+    vertical (``[[s2, 0, gx s2], [0, s2, gy s2], [gx s2, gy s2, |g|^2 s2 + sigma_z^2]]``).
+    """
+    s2 = resolution_m**2 / 12.0
+    gx = np.asarray(gradient_x, dtype=np.float64)
+    gy = np.asarray(gradient_y, dtype=np.float64)
+    out = np.zeros((gx.size, 3, 3))
+    out[:, 0, 0] = out[:, 1, 1] = s2
+    out[:, 0, 2] = out[:, 2, 0] = gx * s2
+    out[:, 1, 2] = out[:, 2, 1] = gy * s2
+    out[:, 2, 2] = (gx * gx + gy * gy) * s2 + elevation_sigma_m**2
+    return out
+
+
+def _support(p: np.ndarray, region: np.ndarray, background: float) -> np.ndarray:
+    """Cells of a window reached downhill from ``region`` while ``p > background`` (bool)."""
+    kernel = np.ones((3, 3), np.uint8)
+    p32 = p.astype(np.float32)
+    above = p32 > np.float32(background)
+    grown = region.copy()
+    for _ in range(_GROW_MAX_CELLS):
+        reach = cv2.dilate(np.where(grown, p32, np.float32(0.0)), kernel)  # highest neighbour
+        new = above & ~grown & (p32 <= reach) & (cv2.dilate(grown.view(np.uint8), kernel) > 0)
+        if not new.any():
+            break
+        grown |= new
+    return grown
+
+
+def _weighted_moments(xyz: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted mean (3,) and second central moments (3, 3), about the first point."""
+    ref = xyz[0]
+    d = xyz - ref
+    total = float(w.sum())
+    m1 = (w[:, None] * d).sum(axis=0) / total
+    m2 = np.einsum("n,ni,nj->ij", w, d, d) / total
+    return ref + m1, m2 - np.outer(m1, m1)
+
+
+def _peak(xyz: np.ndarray, w: np.ndarray, l: np.ndarray, res: float) -> np.ndarray:
+    """The blob's peak (3,): the vertex of a quadratic fitted to ``log w`` near the top cell.
+
+    The fit uses the support cells within two cells of the top one (least squares, six
+    coefficients); it stands when the fitted surface is a proper maximum near the top cell.
+    Otherwise (a saturated plateau, too few cells) the peak is the weighted centre of the
+    cells within ``_PEAK_BAND`` of the top log-odds.
+    """
+    k = int(np.argmax(l))
+    d = (xyz[:, :2] - xyz[k, :2]) / res
+    near = np.max(np.abs(d), axis=1) <= 2.0 + 1e-9
+    top = l >= l.max() - _PEAK_BAND
+    fallback = (w[top, None] * xyz[top]).sum(axis=0) / w[top].sum()
+    if near.sum() >= 8 and np.all(w[near] > 0.0):
+        x, y = d[near, 0], d[near, 1]
+        a = np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
+        coef, *_ = np.linalg.lstsq(a, np.log(w[near]), rcond=None)
+        hess = np.array([[2.0 * coef[3], coef[4]], [coef[4], 2.0 * coef[5]]])
+        if np.all(np.linalg.eigvalsh(hess) < -1e-3):
+            vertex = np.linalg.solve(hess, -coef[1:3])
+            if np.max(np.abs(vertex)) <= 1.5:
+                peak = fallback.copy()
+                peak[:2] = xyz[k, :2] + res * vertex
+                return peak
+    return fallback
+
+
+def _region_statistics(
+    logodds: np.ndarray, flat: np.ndarray, geometry, background: float
+) -> tuple[np.ndarray, np.ndarray, int, bool]:
+    """Mean, covariance, support size and border flag of one region (module docstring)."""
+    ny, nx = logodds.shape
+    rows, cols = np.divmod(flat, nx)
+    g = _GROW_MAX_CELLS
+    r0, r1 = max(int(rows.min()) - g, 0), min(int(rows.max()) + g + 1, ny)
+    c0, c1 = max(int(cols.min()) - g, 0), min(int(cols.max()) + g + 1, nx)
+    win_l = logodds[r0:r1, c0:c1].astype(np.float64)
+    p = 1.0 / (1.0 + np.exp(-win_l))
+    region = np.zeros(p.shape, bool)
+    region[rows - r0, cols - c0] = True
+    support = _support(p, region, background)
+    sr, sc = np.nonzero(support)
+    w = p[sr, sc] - background
+    res, (x0, y0) = geometry.resolution_m, geometry.origin_m
+    gr, gc = sr + r0, sc + c0
+    z = geometry.elevation_m
+    xyz = np.column_stack([x0 + (gc + 0.5) * res, y0 + (gr + 0.5) * res, z[gr, gc]])
+    gx, gy = geometry.elevation_gradient
+    ccov = cell_covariance(res, gx[gr, gc], gy[gr, gc], geometry.elevation_sigma_m)
+    at_border = bool(gr.min() == 0 or gc.min() == 0 or gr.max() == ny - 1 or gc.max() == nx - 1)
+    if at_border:  # complete the blob beyond the border by central symmetry about its peak
+        peak = _peak(xyz, w, win_l[sr, sc], res)
+        mirror = 2.0 * peak - xyz
+        lo = np.array([x0, y0])
+        hi = lo + res * np.array([nx, ny])
+        out = np.any((mirror[:, :2] < lo) | (mirror[:, :2] >= hi), axis=1)
+        xyz = np.concatenate([xyz, mirror[out]])
+        w = np.concatenate([w, w[out]])
+        ccov = np.concatenate([ccov, ccov[out]])
+    mean, cov = _weighted_moments(xyz, w)
+    cov += np.einsum("n,nij->ij", w, ccov) / w.sum()  # the mixture of the cells' squares
+    return mean, cov, int(sr.size), at_border
+
+
 def extract_alarms(
-    logodds: np.ndarray, cell_xyz: np.ndarray | None, threshold: float, geometry=None
+    logodds: np.ndarray,
+    cell_xyz: np.ndarray | None,
+    threshold: float,
+    geometry=None,
+    background: float | None = None,
 ) -> list[AlarmRegion]:
     """Connected regions over ``threshold`` and their eq. (16) statistics.
 
     Args:
         logodds: (ny, nx) cell log-odds.
-        cell_xyz: (ny, nx, 3) cell centres, or None to take them from ``geometry``.
+        cell_xyz: (ny, nx, 3) cell centres, or None to take them from ``geometry``; only
+            used with ``background=None``.
         threshold: probability threshold in (0, 1).
-        geometry: a :class:`fusion.grid.GridGeometry`, used when ``cell_xyz`` is None (only the
-            region's cells are then evaluated).
+        geometry: a :class:`fusion.grid.GridGeometry`, used when ``cell_xyz`` is None and
+            always with ``background``.
+        background: probability of a cell without evidence (the grid's prior): the
+            statistics of the region's support, its cells' extent and the border completion
+            (module docstring). None: eq. (16) as written, over ``R`` with weights ``p``.
 
     Returns:
         Regions ordered by decreasing mass.
     """
     thr = probability("alarms.threshold", threshold, open_interval=True)
+    if background is not None:
+        bg = probability("alarms.background", background, open_interval=True)
+        if bg >= thr:
+            raise FusionInputError(f"alarms.background: {bg} must be below the threshold {thr}")
+        if geometry is None:
+            raise FusionInputError("alarms.background: needs the grid's geometry")
     mask = (logodds > np.float32(logit(thr))).astype(np.uint8)
     n_labels, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
     if n_labels <= 1:
@@ -93,18 +247,17 @@ def extract_alarms(
     starts = np.searchsorted(lab, np.arange(1, n_labels))
     ends = np.append(starts[1:], lab.size)
     mass = np.add.reduceat(p, starts)
-    # Moments about each region's first cell (small numbers, no cancellation), then centred.
-    ref = np.repeat(xyz[starts], ends - starts, axis=0)
-    d = xyz - ref
-    m1 = np.add.reduceat(p[:, None] * d, starts) / mass[:, None]
-    m2 = np.add.reduceat(p[:, None, None] * d[:, :, None] * d[:, None, :], starts)
-    mean = xyz[starts] + m1  # eq. (16): probability-weighted mean of the region
-    cov = m2 / mass[:, None, None] - m1[:, :, None] * m1[:, None, :]  # second central moments
     peak = np.maximum.reduceat(p, starts)
-    regions = [
-        AlarmRegion(flat[s:e], mean[k], cov[k], float(mass[k]), float(peak[k]))
-        for k, (s, e) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True))
-    ]
+    regions = []
+    for k, (s, e) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
+        if background is None:  # eq. (16) as written: the region's cells, weights p
+            mean, cov = _weighted_moments(xyz[s:e], p[s:e])
+            n_support, at_border = e - s, False
+        else:
+            mean, cov, n_support, at_border = _region_statistics(logodds, flat[s:e], geometry, bg)
+        regions.append(
+            AlarmRegion(flat[s:e], mean, cov, float(mass[k]), float(peak[k]), n_support, at_border)
+        )
     regions.sort(key=lambda a: -a.mass)
     return regions
 
@@ -197,7 +350,13 @@ class AlarmTracker:
         if not (force or self.due(grid.time_s)):
             return self.live
         self._last_eval_s = grid.time_s
-        regions = extract_alarms(grid.logodds, None, self.config.threshold, grid.geometry)
+        regions = extract_alarms(
+            grid.logodds,
+            None,
+            self.config.threshold,
+            grid.geometry,
+            background=min(grid.config.prior, 0.5 * self.config.threshold),
+        )
         self._associate(regions, grid.time_s)
         return self.live
 

@@ -6,12 +6,47 @@ Each cell centre ``x_i`` projects through the pinhole model of eq. (14),
 centres at integer coordinates, OpenCV's convention). The pose estimate ``q_j`` comes with a
 6x6 covariance and the cell has an extent (uniform over its square, following the terrain slope,
 plus the DEM error); both are propagated with the Unscented Transform
-(:mod:`fusion.unscented`) to a Gaussian ``N(mu_i, Sigma_i)`` on the pixel ``m_{j,i}``. Eq. (15)
-then sums ``p(s | m) p(m)`` over that Gaussian; with ``f_i`` the Gaussian-weighted fire fraction
-(:mod:`fusion.image_expectation`):
+(:mod:`fusion.unscented`) to a Gaussian ``N(mu_i, Sigma_i)`` on the pixel ``m_{j,i}``, and
+``f_i = sum_m s(m) p(m)`` is the Gaussian-weighted fire fraction of the binary image ``s``
+(:mod:`fusion.image_expectation`), the probability that the cell's pixel is segmented fire.
+Two likelihoods are built on that one ``f_i`` (:attr:`CameraSensorModel.likelihood`):
 
-    p(S | h_i)  = P_D(d) f_i + (1 - P_D(d)) (1 - f_i)     (eq. 10 on fire pixels, 12 elsewhere)
-    p(S | ~h_i) = P_F(d) f_i + (1 - P_F(d)) (1 - f_i)     (eqs. 11 and 13)
+``"paper"``, eq. (15) as written, sums ``p(s | m) p(m)`` under each hypothesis and takes the
+ratio of the two sums::
+
+    p(S | h_i)  = P_D f_i + (1 - P_D) (1 - f_i)       (eq. 10 on fire pixels, 12 elsewhere)
+    p(S | ~h_i) = P_F f_i + (1 - P_F) (1 - f_i)       (eqs. 11 and 13)
+
+The ratio exceeds 1 exactly when ``f_i > 1/2``, whatever ``P_D`` and ``P_F``: a cell gains
+evidence only when more than half of its pixel Gaussian is fire.
+
+``"marginal"`` (the default) is eq. (7) itself under the image model that eqs. (10)-(13)
+describe. Given the pose ``q``, cell ``i`` explains one pixel, ``m_i(q)``: it is fire with
+probability ``P_D`` under ``h_i`` and ``P_F`` under ``~h_i``; every other pixel is whatever
+the rest of the world makes it, with the same distribution ``p_0`` under both hypotheses (that
+is what ``~h_i`` means for the pixels cell ``i`` does not explain). Then, with ``s_i(q)`` the
+value of the pixel ``m_i(q)``::
+
+    p(S | ~h_i, q) = p_0(S)                                        (pose-free)
+    p(S | h_i, q)  = p_0(S) rho(s_i(q)),   rho(1) = P_D / P_F,   rho(0) = (1 - P_D) / (1 - P_F)
+
+and eq. (7) integrates the pose out of the numerator only::
+
+    Lambda_i = p(S | h_i) / p(S | ~h_i) = E_q[rho(s_i(q))]
+             = f_i P_D / P_F + (1 - f_i) (1 - P_D) / (1 - P_F)
+
+the expectation of the per-pixel likelihood ratio, with the same ``f_i``, so at the same cost.
+Since ``rho(1) - rho(0) = (P_D - P_F) / (P_F (1 - P_F))`` and ``1 - rho(0) = (P_D - P_F) /
+(1 - P_F)``, ``Lambda_i > 1`` exactly when ``f_i > P_F`` (for ``P_D > P_F``): a small or
+uncertain fire raises the cells its pixels may come from instead of lowering them. The two
+models agree when the pose is certain and the cell covers whole pixels (``f_i`` in {0, 1}).
+
+Frames are independent evidence in the grid (eq. 4); the pose *errors* of successive frames
+are not (a navigation bias lasts for many frames). Under ``"marginal"`` a bias shifts every
+frame's evidence the same way, so repeated frames pile evidence on the cells around the fire
+that the bias points to, and its spread over the pose uncertainty adds up frame after frame
+where a single pose would not. ``firebench bench fusion`` and the bundled scenarios measure
+the effect (final error, NEES, false confirmations) for both models.
 
 For cameras the weighting functions of eqs. (8)-(9) depend on the distance ``d`` only:
 ``P_D(d) = P_edge + c(d) (P_D - P_edge)`` with ``c(d) = 1 - (d / range)^(2k)`` clipped to
@@ -19,10 +54,15 @@ For cameras the weighting functions of eqs. (8)-(9) depend on the distance ``d``
 
 **P_D = 100 % (the IR camera of Table 1).** With ``P_D(d) = 1`` a single pixel segmented as
 background would give ``p(S | h_i) = 0`` and rule fire out for ever, whatever later evidence
-says. ``P_D(d)`` and ``P_F(d)`` are therefore clipped to ``[epsilon, 1 - epsilon]``
-(``epsilon = 1e-3`` by default): one confident miss then lowers the log-odds by about
-``log(epsilon / (1 - P_F))`` (-6.8 for IR), a large but finite step, and the grid's clamp bounds
-the result.
+says. ``P_D(d)`` and ``P_F(d)`` are therefore clipped to ``[epsilon, 1 - epsilon]``, and
+``epsilon`` is not a free number: Table 1 prints its rates in whole per cent, so "100 %" is
+any measured rate of at least 99.5 % and "0 %" any up to 0.5 %. The default
+``epsilon = 0.005`` takes the largest miss (or false-alarm) rate the table allows. One
+confident IR miss then lowers the log-odds by ``log(0.005 / 0.9) = -5.2`` under either
+likelihood. A measured calibration replaces it by its own sample size
+(:mod:`scenarios.sensor_models`: rates ``(k + 1) / (n + 2)``, Laplace's rule of succession, and
+``epsilon = 1 / (n + 2)``). How much the result depends on ``epsilon`` is tested
+(``tests/fusion/test_camera.py``).
 
 Cells are left unchanged (log ratio exactly 0) when their nominal projection falls outside the
 image, when they are closer than ``near_m`` or behind the camera for any sigma point, beyond the
@@ -46,7 +86,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fusion._detection import tapered_probabilities, validate_detector
+from fusion._detection import TABLE_1_EPSILON, tapered_probabilities, validate_detector
 from fusion._validation import finite_array, positive
 from fusion.errors import FusionInputError
 from fusion.geometry import Pose, pose_covariance, range_disc_bounds, so3_exp, union_bounds
@@ -54,6 +94,8 @@ from fusion.image_expectation import GaussianImageExpectation, background
 from fusion.logodds import LOGODDS_DTYPE, LogOddsIncrement
 from fusion.unscented import psd_sqrt
 
+#: The camera likelihoods (module docstring): eq. (7)'s marginal, and eq. (15) as written.
+CAMERA_LIKELIHOODS = ("marginal", "paper")
 _UT_DIM = 9  # 6 pose + 3 cell-position components
 _WINDOW_RAYS = 9  # rays per image axis used to bound the footprint
 _UT_CHUNK = 8192  # cells per batch of the UT
@@ -131,8 +173,12 @@ class CameraSensorModel:
         range_m: distance at which the image stops saying anything (``c(d) = 0``), metres.
         p_edge: value where ``P_D(d)`` and ``P_F(d)`` meet; None means ``p_f``.
         taper_exponent: ``k`` of ``c(d) = 1 - (d / range)^(2k)``.
-        epsilon: clip of ``P_D(d)``, ``P_F(d)`` to ``[epsilon, 1 - epsilon]`` (module docstring).
+        epsilon: clip of ``P_D(d)``, ``P_F(d)`` to ``[epsilon, 1 - epsilon]``; the default is
+            the resolution of Table 1 (module docstring).
         near_m: cells closer than this to the camera (along the axis) are not updated.
+        likelihood: ``"marginal"`` (eq. 7: the expected per-pixel likelihood ratio) or
+            ``"paper"`` (eq. 15 as written: the ratio of expected likelihoods); see the module
+            docstring.
     """
 
     p_d: float = 0.90
@@ -140,8 +186,9 @@ class CameraSensorModel:
     range_m: float = 500.0
     p_edge: float | None = None
     taper_exponent: float = 2.0
-    epsilon: float = 1e-3
+    epsilon: float = TABLE_1_EPSILON
     near_m: float = 0.5
+    likelihood: str = "marginal"
 
     def __post_init__(self) -> None:
         validate_detector(
@@ -149,6 +196,11 @@ class CameraSensorModel:
         )
         positive("camera_model.range_m", self.range_m)
         positive("camera_model.near_m", self.near_m)
+        if self.likelihood not in CAMERA_LIKELIHOODS:
+            raise FusionInputError(
+                f"camera_model.likelihood: {self.likelihood!r} is not one of "
+                f"{', '.join(CAMERA_LIKELIHOODS)}"
+            )
 
     def detection_probabilities(self, distance_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``P_D(d)`` and ``P_F(d)`` (eqs. 8-9 with distance-only weights), clipped."""
@@ -167,13 +219,21 @@ VISUAL_CAMERA = CameraSensorModel(p_d=0.90, p_f=0.03)
 def camera_log_ratio(
     model: CameraSensorModel, fire_fraction: np.ndarray, distance_m: np.ndarray
 ) -> np.ndarray:
-    """Eq. (15) log likelihood ratio from the Gaussian-weighted fire fraction ``f`` (N,).
+    """Log likelihood ratio of cells (N,) from their Gaussian-weighted fire fraction ``f``.
 
-    Computed in float32, the precision in which increments are stored.
+    ``model.likelihood`` chooses eq. (7)'s marginal or eq. (15) as written (module
+    docstring); both read the same ``f``. Computed in float32, the precision in which
+    increments are stored.
     """
     p_d, p_f = model.detection_probabilities(distance_m)
     f = np.asarray(fire_fraction, dtype=np.float32)
-    # p f + (1 - p) (1 - f) = (1 - p) + (2 p - 1) f
+    if model.likelihood == "marginal":
+        # eq. (7): E[rho] = rho0 + f (rho1 - rho0), rho1 = P_D / P_F, rho0 = (1-P_D) / (1-P_F)
+        rho0 = (1.0 - p_d) / (1.0 - p_f)
+        ratio = (p_d / p_f - rho0) * f
+        ratio += rho0
+        return np.log(ratio, out=ratio)
+    # eq. (15): p f + (1 - p) (1 - f) = (1 - p) + (2 p - 1) f, under h and under ~h
     like_h = (2.0 * p_d - 1.0) * f
     like_h += 1.0 - p_d
     like_nh = (2.0 * p_f - 1.0) * f

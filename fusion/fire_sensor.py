@@ -33,7 +33,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from fusion._detection import tapered_probabilities, validate_detector
+from fusion._detection import TABLE_1_EPSILON, tapered_probabilities, validate_detector
 from fusion._validation import positive
 from fusion.errors import FusionInputError
 from fusion.geometry import Pose, pose_covariance, rays_slab_bounds, sample_poses
@@ -55,7 +55,9 @@ class FireSensorModel:
         p_edge: value where ``P_D(x)`` and ``P_F(x)`` meet; None means ``p_f``.
         taper_exponent: ``k`` of the confidence taper (module docstring), > 0.
         epsilon: ``P_D(x)`` and ``P_F(x)`` are clipped to ``[epsilon, 1 - epsilon]`` so that
-            a perfect sensor (``P_D = 1`` or ``P_F = 0``) yields large but finite ratios.
+            a perfect sensor (``P_D = 1`` or ``P_F = 0``) yields large but finite ratios; the
+            default is the resolution of Table 1 (whole per cent: a printed 100 % allows a
+            miss rate up to 0.5 %; see :mod:`fusion.camera`).
     """
 
     p_d: float = 0.95
@@ -65,7 +67,7 @@ class FireSensorModel:
     max_range_m: float = 60.0
     p_edge: float | None = None
     taper_exponent: float = 2.0
-    epsilon: float = 1e-3
+    epsilon: float = TABLE_1_EPSILON
 
     def __post_init__(self) -> None:
         validate_detector(

@@ -415,8 +415,18 @@ class FireGrid:
 
     # -- alarms, eq. (16) ----------------------------------------------------------------------
     def alarms(self, threshold: float = 0.5) -> list[AlarmRegion]:
-        """Connected regions over ``threshold`` with their eq. (16) statistics."""
-        return extract_alarms(self.logodds, None, threshold, self.geometry)
+        """Connected regions over ``threshold`` with their eq. (16) statistics.
+
+        The moments are taken over each region's support above the prior
+        (:mod:`fusion.alarms`).
+        """
+        return extract_alarms(
+            self.logodds,
+            None,
+            threshold,
+            self.geometry,
+            background=min(self.config.prior, 0.5 * threshold),
+        )
 
     # -- persistence -------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> None:

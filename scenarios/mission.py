@@ -366,6 +366,8 @@ def make_plugins(
         if s.fuser.calibration
         else uv.max_range_m,
     )
+    for cam in ("ir", "visual"):  # the camera likelihood the scenario's fuser uses
+        models[cam] = dataclasses.replace(models[cam], likelihood=s.fuser.camera_likelihood)
     seg_cls, fus_cls = plugin_classes(s, segmenter, fuser)
     seg = seg_cls(ir_threshold_counts=_segmenter_threshold(s))
     rng = rng if rng is not None else np.random.default_rng([s.seed, 5])

@@ -1,5 +1,8 @@
 """Camera likelihood (eqs. 14-15): projection, the UT, and the Monte-Carlo reference."""
 
+import math
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pytest
@@ -19,9 +22,16 @@ from fusion import (
     sigmoid,
     unscented_pixel_gaussians,
 )
-from fusion.camera import camera_candidates, camera_increment, cell_extent_sqrt
+from fusion.camera import (
+    CAMERA_LIKELIHOODS,
+    camera_candidates,
+    camera_increment,
+    camera_log_ratio,
+    cell_extent_sqrt,
+)
 from fusion.image_expectation import GaussianImageExpectation
-from fusion.reference import camera_fire_fraction_monte_carlo, camera_log_ratio_monte_carlo
+from fusion.reference import camera_fire_fraction_monte_carlo
+from fusion.reference_eq7 import camera_eq7_monte_carlo
 
 CAM = PinholeCamera(fx=180.0, fy=175.0, cx=81.3, cy=58.7, width=160, height=120)
 COV = np.diag(
@@ -138,12 +148,6 @@ def test_ut_likelihood_agrees_with_monte_carlo_reference():
     df = f_ut - f_mc
     assert np.abs(df).max() <= 0.035
     assert np.sqrt(np.mean(df[edge] ** 2)) <= 0.01
-    inc = camera_increment(rd, geo)
-    window_mc, mc = camera_log_ratio_monte_carlo(rd, geo, 4000, np.random.default_rng(2))
-    assert window_mc == inc.window
-    l0 = np.log(0.05 / 0.95)
-    dp = np.abs(sigmoid(l0 + inc.values.astype(np.float64)) - sigmoid(l0 + mc))
-    assert dp.max() <= 0.03
 
 
 def test_detection_raises_fire_and_lowers_background_leaving_unseen_cells():
@@ -164,14 +168,15 @@ def test_detection_raises_fire_and_lowers_background_leaving_unseen_cells():
 
 
 def test_perfect_detector_is_finite():
-    """P_D = 100 % (IR, Table 1): a miss is a large but finite step (epsilon clip)."""
+    """P_D = 100 % (IR, Table 1): a miss is a large but finite step, log(0.005 / 0.9)."""
     geo = terrain()
     pose = oblique_pose()
     empty = np.zeros((CAM.height, CAM.width), bool)
-    inc = camera_increment(CameraReading(0.0, empty, CAM, pose, COV, IR_CAMERA), geo)
-    assert np.all(np.isfinite(inc.values))
-    assert inc.values.min() >= np.log(1e-3 / 0.9) - 1e-4
-    assert inc.values.min() < -5.0
+    for lik in CAMERA_LIKELIHOODS:
+        model = replace(IR_CAMERA, likelihood=lik)
+        inc = camera_increment(CameraReading(0.0, empty, CAM, pose, COV, model), geo)
+        assert np.all(np.isfinite(inc.values))
+        assert inc.values.min() == pytest.approx(np.log(0.005 / 0.9), abs=1e-4)
 
 
 def test_equal_pd_pf_changes_nothing():
@@ -302,3 +307,106 @@ def test_footprint_holds_every_cell_in_view_even_with_the_horizon(target):
     )
     assert in_view.sum() > 20000
     np.testing.assert_array_equal(picked.ravel(), in_view)
+
+
+# -- the two likelihoods against the independent eq. (7) Monte-Carlo -----------------------
+IR_CAM = PinholeCamera.from_fov(320, 240, 45.0)  # HELIV's IR camera in paper_field_test
+SMALL_COV = np.diag([0.3**2] * 3 + [math.radians(1.0) ** 2] * 3)  # 1 degree of attitude
+
+
+def small_fire_view(radius_m=1.0):
+    """A 2 m fire seen from the confirmer's orbit (30 m out, 60 m up) over flat ground."""
+    geo = GridGeometry.flat((0.0, 0.0), 1.0, (120, 120))
+    pos = np.array([60.0, 30.0, 60.0])
+    pose = Pose(look_at(pos, np.array([60.0, 60.0, 0.0])), pos)
+    t = np.linspace(0, 2 * np.pi, 400)
+    r = np.linspace(0, radius_m, 40)
+    pts = np.column_stack(
+        [60.0 + np.outer(r, np.cos(t)).ravel(), 60.0 + np.outer(r, np.sin(t)).ravel()]
+    )
+    uv, _ = project_points(IR_CAM, pose, np.column_stack([pts, np.zeros(len(pts))]))
+    img = np.zeros((IR_CAM.height, IR_CAM.width), bool)
+    uv = np.rint(uv).astype(int)
+    img[uv[:, 1], uv[:, 0]] = True
+    near = np.zeros(geo.shape, bool)
+    near[45:76, 45:76] = True  # the cells the fire's pixels may come from
+    return geo, pose, img, near
+
+
+@pytest.mark.parametrize("likelihood", CAMERA_LIKELIHOODS)
+def test_likelihoods_agree_with_the_independent_eq7_monte_carlo(likelihood):
+    """UT + scale space against brute-force sampling (10^4 poses, nearest pixel).
+
+    Tolerance per cell: |dl| <= 0.08 + 4.5 standard errors of the reference (batch means), so
+    the reference's own noise fails a correct fast path with probability ~1e-5 per cell; and
+    the posterior from p = 0.5 (the alarm threshold, where a difference moves a decision)
+    within 0.035 everywhere.
+    """
+    geo, pose, img, near = small_fire_view()
+    model = replace(IR_CAMERA, likelihood=likelihood)
+    rd = CameraReading(0.0, img, IR_CAM, pose, SMALL_COV, model)
+    fast = full(geo, camera_increment(rd, geo))
+    mc = camera_eq7_monte_carlo(rd, geo, 10_000, np.random.default_rng(5), cells=near)
+    cells = mc.interior
+    assert cells.sum() > 900 and np.all(mc.considered[near])
+    dl = np.abs(fast - mc.log_ratio)[cells]
+    assert np.all(dl <= 0.08 + 4.5 * mc.std_error[cells])
+    dp = np.abs(sigmoid(fast) - sigmoid(mc.log_ratio))[cells]
+    assert dp.max() <= 0.035
+
+
+def test_marginal_raises_a_small_uncertain_fire_that_the_paper_model_lowers():
+    """The audit's finding, seen by the fast path and by the reference alike."""
+    geo, pose, img, near = small_fire_view()
+    ratios = {}
+    for lik in CAMERA_LIKELIHOODS:
+        rd = CameraReading(0.0, img, IR_CAM, pose, SMALL_COV, replace(IR_CAMERA, likelihood=lik))
+        fast = full(geo, camera_increment(rd, geo))
+        mc = camera_eq7_monte_carlo(rd, geo, 2_000, np.random.default_rng(6), cells=near)
+        ratios[lik] = (fast[60, 60], mc.log_ratio[60, 60])
+    assert ratios["marginal"][0] > 0.5 and ratios["marginal"][1] > 0.5
+    assert ratios["paper"][0] < -0.5 and ratios["paper"][1] < -0.5
+
+
+@pytest.mark.parametrize("p_d, p_f", [(0.9, 0.03), (0.995, 0.1), (0.7, 0.2), (0.6, 0.45)])
+def test_evidence_thresholds_are_f_over_pf_and_one_half(p_d, p_f):
+    """Marginal: gains exactly where f > P_F; paper: exactly where f > 1/2 (analytic)."""
+    f = np.linspace(0.0, 1.0, 2001)
+    model = {k: CameraSensorModel(p_d=p_d, p_f=p_f, likelihood=k) for k in CAMERA_LIKELIHOODS}
+    d = np.full(f.shape, 1.0)
+    marginal = camera_log_ratio(model["marginal"], f, d)
+    paper = camera_log_ratio(model["paper"], f, d)
+    # scalar formulas, written out
+    ref_m = [math.log(x * p_d / p_f + (1 - x) * (1 - p_d) / (1 - p_f)) for x in f]
+    ref_p = [math.log((p_d * x + (1 - p_d) * (1 - x)) / (p_f * x + (1 - p_f) * (1 - x))) for x in f]
+    np.testing.assert_allclose(marginal, ref_m, rtol=2e-6, atol=2e-6)
+    np.testing.assert_allclose(paper, ref_p, rtol=2e-6, atol=2e-6)
+    away = np.abs(f - p_f) > 1e-3
+    assert np.array_equal((marginal > 0)[away], (f > p_f)[away])
+    away = np.abs(f - 0.5) > 1e-3
+    assert np.array_equal((paper > 0)[away], (f > 0.5)[away])
+
+
+@pytest.mark.parametrize("likelihood", CAMERA_LIKELIHOODS)
+def test_sensitivity_to_the_p_d_floor(likelihood):
+    """IR (P_D = 100 %): what one missed frame costs, for floors from 1e-3 to 1e-2.
+
+    A miss costs log(eps / (1 - P_F)) exactly: -6.8 at 1e-3, -5.2 at the default 5e-3, -4.5
+    at 1e-2, and a confident hit log((1 - eps) / P_F) = +2.3. From the prior 0.01, the cell
+    then needs 6 or 7 confident frames to pass the 0.95 confirmation level across the whole
+    decade of floors (4 without the miss): the floor moves the decision by one frame at most.
+    """
+    d = np.array([50.0])
+    prior = math.log(0.01 / 0.99)
+    confirm = math.log(0.95 / 0.05)
+    frames = {}
+    for eps in (1e-3, 5e-3, 1e-2):
+        model = replace(IR_CAMERA, epsilon=eps, likelihood=likelihood)
+        miss = float(camera_log_ratio(model, np.array([0.0]), d)[0])
+        hit = float(camera_log_ratio(model, np.array([1.0]), d)[0])
+        assert miss == pytest.approx(math.log(eps / 0.9), abs=1e-4)
+        assert hit == pytest.approx(math.log((1 - eps) / 0.1), abs=1e-4)
+        frames[eps] = next(n for n in range(1, 50) if prior + n * hit + miss > confirm)
+        assert next(n for n in range(1, 50) if prior + n * hit > confirm) == 4
+    assert set(frames.values()) <= {6, 7}
+    assert max(frames.values()) - min(frames.values()) <= 1

@@ -209,7 +209,7 @@ def test_long_gap_takes_the_closed_form_limit():
 def test_absurd_time_stamp_is_a_clear_error_not_a_hang():
     g = grid_with_fire(SpreadModel(rate_of_spread_mps=0.1))
     before = g.logodds.copy()
-    with pytest.raises(FusionInputError, match="max_gap_s.*epoch"):
+    with pytest.raises(FusionInputError, match=r"max_gap_s.*epoch"):
         g.predict_to(1.7e9)  # epoch seconds on a grid whose clock starts at 0
     assert np.array_equal(g.logodds, before) and g.time_s == 0.0
 

@@ -51,6 +51,11 @@ def test_quick_overrides_merge_into_the_file():
         ),
         (lambda d: d["mission"].pop("search_area_m"), "mission.search_area_m", "required"),
         (
+            lambda d: d["fuser"].update(camera_likelihood="exact"),
+            "fuser.camera_likelihood",
+            "marginal",
+        ),
+        (
             lambda d: d["mission"].update(search_area_m=[0, 500, 0, 100]),
             "mission.search_area_m",
             "leaves the world",
