@@ -19,7 +19,7 @@ diffusion: a front that moves as ``sqrt(t)``, not at a rate.
 **The prediction (eq. 5).** With the fire crossing from ``j`` to ``i`` in ``l_ij / R_ij``
 seconds (``l_ij`` the centre distance, ``R_ij`` the rate of spread in that direction), the
 fraction of the step ``j -> i`` that the front covers in a sub-step ``delta`` is
-``a_ij = delta R_ij / l_ij <= 1`` and, with the cell's probability read as linear between
+``a_ij = delta R_ij / l_ij`` and, with the cell's probability read as linear between
 centres (the front lies between them), one sub-step is
 
     p_i' = p_i + max_j a_ij (p_j - p_i)^+                          (eq. 5, upwind form)
@@ -54,8 +54,9 @@ neighbour (a background never drifts, whatever the mission's length); a cell nev
 neighbourhood, so prediction alone cannot raise an alarm that the evidence has not already
 raised: over a 30-minute mission a bump of the background grows in area by ``R0`` times 30
 minutes around it, never in height. ``dt = 0`` is the identity. Long steps are split into
-sub-steps with ``a_ij <= 1`` (the scheme's stability limit; the split stops early once a
-sub-step changes nothing). A gap longer than the front needs to cross the grid
+sub-steps with ``a_ij <= 1/4`` (the scheme is stable up to 1; at 1/4 one long step and many
+short ones put the front within ~0.1 m of each other, where near 1 the front moves in
+whole-cell jumps); the split stops early once a sub-step changes nothing. A gap longer than the front needs to cross the grid
 (:func:`crossing_time_s`) takes the model's closed-form limit, the grid's largest probability
 everywhere, so the work of a prediction is bounded by the grid's size whatever the gap.
 """
@@ -82,7 +83,7 @@ NEIGHBOUR_OFFSETS: tuple[tuple[int, int], ...] = (
     (1, 0),
     (1, 1),
 )
-_MAX_STEP_FRACTION = 1.0  # largest a_ij per sub-step: the upwind scheme's stability limit
+_MAX_STEP_FRACTION = 0.25  # largest a_ij per sub-step (stable up to 1; see predict_steps)
 _MCARTHUR_SLOPE_PER_DEG = math.log(2.0) / 10.0  # rate doubles per 10 degrees upslope
 
 
@@ -261,40 +262,68 @@ def crossing_probabilities(
     return n_steps, np.minimum(rates * (dt_s / n_steps), 1.0).astype(np.float32)
 
 
+def _groups(a: np.ndarray) -> list[tuple[float, np.ndarray]] | None:
+    """Uniform fractions grouped by value: ``[(a, 3x3 footprint of its neighbours)]``.
+
+    Neighbours that share a fraction are one grey dilation of ``p`` (the largest of them);
+    None when the fractions vary over the grid.
+    """
+    if a.shape[1:] != (1, 1):
+        return None
+    groups: dict[float, np.ndarray] = {}
+    for k, (dr, dc) in enumerate(NEIGHBOUR_OFFSETS):
+        foot = groups.setdefault(float(a[k, 0, 0]), np.zeros((3, 3), np.uint8))
+        foot[1 + dr, 1 + dc] = 1
+    return list(groups.items())
+
+
 def predict_steps(
     logodds: np.ndarray, a: np.ndarray, n_steps: int, bounds: tuple[float, float]
 ) -> None:
     """``n_steps`` sub-steps of eq. (5) with fractions ``a`` (8, 1|ny, 1|nx); 0: the limit.
 
-    Only cells that gain probability are rewritten, so every other cell keeps its log-odds
-    bit for bit (no round-off drift of a background).
+    ``max_j a_ij (p_j - p_i)``: neighbours with one fraction (all of them in the isotropic
+    model: two groups, the four sides and the four corners) take the largest ``p_j`` of the
+    group, a grey dilation; fractions that vary over the grid go neighbour by neighbour. Only
+    cells that gain probability are rewritten, so every other cell keeps its log-odds bit
+    for bit (no round-off drift of a background).
     """
     if n_steps == 0:  # beyond the crossing time: the fire's reach covers the grid
         logodds[...] = logodds.max()
         return
-    uniform = a.shape[1:] == (1, 1)
+    groups = _groups(a)
     ny, nx = logodds.shape
     p = np.empty_like(logodds)
     gain = np.empty_like(logodds)
     tmp = np.empty_like(logodds)
+    mask = np.empty(logodds.shape, np.uint8)
     for _ in range(n_steps):
         _sigmoid32(logodds, p)
-        padded = cv2.copyMakeBorder(p, 1, 1, 1, 1, cv2.BORDER_REPLICATE)  # no inflow at edges
-        gain.fill(0.0)
-        for k, (dr, dc) in enumerate(NEIGHBOUR_OFFSETS):
-            src = padded[1 + dr : 1 + dr + ny, 1 + dc : 1 + dc + nx]
-            np.subtract(src, p, out=tmp)
-            np.multiply(tmp, a[k, 0, 0] if uniform else a[k], out=tmp)
-            np.maximum(gain, tmp, out=gain)  # eq. (5): the upwind neighbour, max_j a_ij dp
-        moved = gain > 0.0
-        if not moved.any():
+        if groups is not None:
+            for g, (frac, foot) in enumerate(groups):  # eq. (5): a (max_j p_j - p), a group
+                out = gain if g == 0 else tmp
+                cv2.dilate(p, foot, dst=out, borderType=cv2.BORDER_REPLICATE)
+                cv2.addWeighted(out, frac, p, -frac, 0.0, dst=out)
+                if g:
+                    cv2.max(gain, tmp, dst=gain)
+        else:
+            padded = cv2.copyMakeBorder(p, 1, 1, 1, 1, cv2.BORDER_REPLICATE)  # no inflow
+            for k, (dr, dc) in enumerate(NEIGHBOUR_OFFSETS):
+                src = padded[1 + dr : 1 + dr + ny, 1 + dc : 1 + dc + nx]
+                out = gain if k == 0 else tmp
+                cv2.subtract(src, p, dst=out)
+                cv2.multiply(out, a[k], dst=out)
+                if k:
+                    cv2.max(gain, tmp, dst=gain)  # eq. (5): the upwind neighbour
+        cv2.compare(gain, 0.0, cv2.CMP_GT, dst=mask)
+        if not cv2.countNonZero(mask):
             return
-        np.add(p, gain, out=p)
-        np.minimum(p, np.float32(1.0), out=p)
+        cv2.add(p, gain, dst=p)
+        cv2.min(p, 1.0, dst=p)
         _logit32_inplace(p, tmp)
-        np.clip(p, bounds[0], bounds[1], out=p)
-        np.maximum(p, logodds, out=p)  # float32 round trip: never below the cell's value
-        np.copyto(logodds, p, where=moved)
+        cv2.max(p, logodds, dst=p)  # float32 round trip: never below the cell's value
+        cv2.min(p, bounds[1], dst=p)
+        cv2.copyTo(p, mask, dst=logodds)
 
 
 class Predictor:

@@ -9,8 +9,12 @@ bench unless a calibration is given (:func:`fusion_models`). What each measured 
   ``p_d`` / ``p_f`` (falling back to the frame-level rates if a file has no pixel figures);
   the fitted taper sets ``range_m`` and ``taper_exponent``.
 
-Rates of exactly 0 or 1 are kept: the fuser clips ``P_D(d)``, ``P_F(d)`` to
-``[epsilon, 1 - epsilon]`` itself.
+A measured rate is a count, ``k`` of ``n``: the fuser takes its posterior mean under a uniform
+prior, ``(k + 1) / (n + 2)`` (Laplace's rule of succession), which is never 0 or 1, and clips
+``P_D(d)``, ``P_F(d)`` at ``epsilon = 1 / (n + 2)`` with the larger of the two counts, so the
+clip never moves a measured rate. A calibration that found no IR miss in 80 000 fire pixels
+thus says "misses at most about one in 80 000", where Table 1's "100 %" (whole per cent) says
+"at most 0.5 %" (the fuser's default ``epsilon``, :mod:`fusion.camera`).
 """
 
 from __future__ import annotations
@@ -34,11 +38,29 @@ def _taper(cal: SensorCalibration) -> dict | None:
     return (cal.range or {}).get("taper")
 
 
+def succession(rate: float, n: int) -> float:
+    """Posterior mean ``(k + 1) / (n + 2)`` of a rate measured as ``k = rate * n`` of ``n``."""
+    return (float(rate) * n + 1.0) / (n + 2.0)
+
+
+def _rates(p_d: float, p_f: float, n_fire: int, n_clear: int) -> dict[str, float]:
+    """``p_d``, ``p_f`` by the rule of succession and the clip that never moves them."""
+    return {
+        "p_d": succession(p_d, n_fire),
+        "p_f": succession(p_f, n_clear),
+        "epsilon": 1.0 / (max(n_fire, n_clear) + 2.0),
+    }
+
+
 def _camera(default: CameraSensorModel, cal: SensorCalibration) -> CameraSensorModel:
     pixel = cal.pixel or {}
-    p_d = pixel.get("p_d") if pixel.get("p_d") is not None else cal.p_d
-    p_f = pixel.get("p_f") if pixel.get("p_f") is not None else cal.p_f
-    model = replace(default, p_d=float(p_d), p_f=float(p_f))
+    if pixel.get("p_d") is not None and pixel.get("n_fire_px") is not None:
+        rates = _rates(pixel["p_d"], pixel["p_f"], pixel["n_fire_px"], pixel["n_clear_px"])
+    elif pixel.get("p_d") is not None:  # pixel rates without their counts: as given
+        rates = {"p_d": float(pixel["p_d"]), "p_f": float(pixel["p_f"])}
+    else:
+        rates = _rates(cal.p_d, cal.p_f, cal.n_fire, cal.n_clear)
+    model = replace(default, **rates)
     taper = _taper(cal)
     if taper:
         model = replace(model, range_m=taper["range_m"], taper_exponent=taper["exponent_k"])
@@ -58,7 +80,8 @@ def fusion_models(
         return {"uv": FireSensorModel(), "ir": IR_CAMERA, "visual": VISUAL_CAMERA}
     if not isinstance(calibration, Calibration):
         calibration = load_calibration(calibration)
-    uv = replace(FireSensorModel(), p_d=calibration.uv.p_d, p_f=calibration.uv.p_f)
+    cal = calibration.uv
+    uv = replace(FireSensorModel(), **_rates(cal.p_d, cal.p_f, cal.n_fire, cal.n_clear))
     taper = _taper(calibration.uv)
     if taper:
         uv = replace(uv, max_range_m=taper["range_m"], taper_exponent=taper["exponent_k"])

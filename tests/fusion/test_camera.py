@@ -410,3 +410,36 @@ def test_sensitivity_to_the_p_d_floor(likelihood):
         assert next(n for n in range(1, 50) if prior + n * hit > confirm) == 4
     assert set(frames.values()) <= {6, 7}
     assert max(frames.values()) - min(frames.values()) <= 1
+
+
+def test_sub_pixel_gaussians_against_the_uniform_cell():
+    """Cells ~1.1 px wide (sigma 0.33 px) over a random pixel image, no pose uncertainty.
+
+    The fast path models the cell as a Gaussian read from the bilinear image; the reference
+    samples the uniform square and looks up the nearest pixel, the exact model. The gap is the
+    documented limit of :mod:`fusion.image_expectation` below ~0.5 px (errors up to ~0.1):
+    measured max 0.066 and RMS 0.017 with a reference noise of 0.008 (1 sigma). Bounds:
+    max 0.1, RMS 0.025.
+    """
+    geo = GridGeometry.flat((0.0, 0.0), 1.0, (200, 200))
+    cam = PinholeCamera.from_fov(160, 120, 20.0)
+    pos = np.array([100.0, 100.0, 400.0])
+    pose = Pose(look_at(pos, np.array([100.001, 100.0, 0.0])), pos)
+    cov = np.diag([1e-6] * 3 + [1e-10] * 3)
+    img = np.random.default_rng(0).random((120, 160)) < 0.5
+    rd = CameraReading(0.0, img, cam, pose, cov, VISUAL_CAMERA)
+    window, flat, xyz = camera_candidates(rd, geo)
+    sq = cell_extent_sqrt(1.0, np.zeros(flat.size), np.zeros(flat.size), 0.0)
+    mean, c, _ = unscented_pixel_gaussians(cam, pose, cov, xyz, sq)
+    assert np.sqrt(c[:, 0, 0]).max() < 0.5  # sub-pixel
+    f = GaussianImageExpectation(img).expect(mean, c)
+    some = np.zeros(geo.shape, bool)
+    some[70:130, 70:130] = True  # 3600 cells are plenty
+    mc = camera_eq7_monte_carlo(rd, geo, 4000, np.random.default_rng(1), cells=some)
+    rows, cols = window
+    f_mc = mc.fire_fraction[rows, cols].ravel()[flat]
+    inside = mc.interior[rows, cols].ravel()[flat]
+    df = np.abs(f - f_mc)[inside]
+    assert inside.sum() == 3600
+    assert df.max() <= 0.1
+    assert np.sqrt(np.mean(df**2)) <= 0.025

@@ -166,7 +166,7 @@ def test_predict_matches_a_separately_written_step(slope):
     rates = neighbour_rates(model, 1.0, z)
     p0 = rng.uniform(0.001, 0.999, z.shape)
     l = np.float32(logit(p0))
-    dt = 0.9 / float(np.max(rates))  # one sub-step: max rate * dt < 1
+    dt = 0.24 / float(np.max(rates))  # one sub-step: max rate * dt <= 1/4
     predict(l, rates, dt, BOUNDS)
     a = [rates[k, 0, 0] * dt if rates.shape[1:] == (1, 1) else rates[k] * dt for k in range(8)]
     ref = _reference_step(1 / (1 + np.exp(-np.float64(np.float32(logit(p0))))), a)

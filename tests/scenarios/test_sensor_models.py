@@ -1,5 +1,6 @@
 """Table 1 by default; a measured calibration when given."""
 
+import numpy as np
 import pytest
 
 from scenarios.sensor_models import TABLE_1, fusion_models
@@ -21,7 +22,24 @@ def test_measured_calibration_feeds_the_fuser(tmp_path):
     path = tmp_path / "calibration.json"
     save_calibration(Calibration(uv, cam, cam), path)
     models = fusion_models(path)
-    assert (models["uv"].p_d, models["uv"].p_f, models["uv"].max_range_m) == (0.93, 0.06, 55.0)
-    # cameras: eq. (15) is per pixel, so the pixel-level rates
+    # rule of succession: (k + 1) / (n + 2) with k = rate * n; the clip 1 / (n + 2)
+    uv_m = models["uv"]
+    assert (uv_m.p_d, uv_m.p_f) == pytest.approx((233.5 / 252, 16.0 / 252))
+    assert uv_m.epsilon == pytest.approx(1 / 252) and uv_m.max_range_m == 55.0
+    # cameras: the likelihood is per pixel, so the pixel-level rates (here without counts)
     assert (models["ir"].p_d, models["ir"].p_f) == pytest.approx((0.8, 0.002))
     assert models["visual"].taper_exponent == 1.5
+
+
+def test_perfect_measured_rate_becomes_its_sample_size(tmp_path):
+    """No miss in n pixels: P_D = (n + 1) / (n + 2), never 1, and the clip leaves it there."""
+    frame = SensorCalibration(0.95, 0.05, (0.9, 1.0), (0.0, 0.1), 200, 100, 100, None, None)
+    pixel = {"p_d": 1.0, "p_f": 0.0, "n_fire_px": 998, "n_clear_px": 4998}
+    cam = SensorCalibration(1.0, 0.1, (0.98, 1.0), (0.07, 0.11), 300, 150, 150, pixel, None)
+    path = tmp_path / "calibration.json"
+    save_calibration(Calibration(frame, cam, cam), path)
+    ir = fusion_models(path)["ir"]
+    assert ir.p_d == pytest.approx(999 / 1000) and ir.p_f == pytest.approx(1 / 5000)
+    p_d, p_f = ir.detection_probabilities(np.array([10.0]))
+    assert float(p_d[0]) == pytest.approx(999 / 1000, rel=1e-6)  # not clipped
+    assert float(p_f[0]) == pytest.approx(1 / 5000, rel=1e-5)
