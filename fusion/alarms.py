@@ -9,8 +9,9 @@ order moments of the region R"), computed so that they describe where the fire m
 1. **The blob, not its cut.** The cells over the threshold are the top of a blob; their
    moments shrink it (a Gaussian blob cut at its half-height keeps a third of its variance).
    The moments are taken over the region's *support*: the cells reached from ``R`` going
-   downhill (8-connected, probability never rising along the way) while the probability stays
-   above the grid's ``background`` (its prior: a cell at or below it carries no evidence of
+   downhill (8-connected; a cell joins when its probability is at most that of its highest
+   neighbour already in the support) while the probability stays above the grid's
+   ``background`` (its prior: a cell at or below it carries no evidence of
    fire), with weights ``p - background``. Growing stops where the ground rises again, so a
    neighbouring blob is not swallowed, and within ``_GROW_MAX_CELLS`` of the region.
 2. **The cell's own extent.** A cell says "fire somewhere in this square": each cell is a
@@ -58,6 +59,7 @@ from fusion.logodds import logit
 
 _GROW_MAX_CELLS = 50  # the support reaches at most this many cells beyond its region
 _PEAK_BAND = 0.5  # log-odds below the top that still count as the peak (border completion)
+_BACKGROUND_MARGIN = 1e-3  # log-odds above the background for a cell to join a support
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,11 +109,15 @@ def cell_covariance(
     return out
 
 
-def _support(p: np.ndarray, region: np.ndarray, background: float) -> np.ndarray:
-    """Cells of a window reached downhill from ``region`` while ``p > background`` (bool)."""
+def _support(p: np.ndarray, l: np.ndarray, region: np.ndarray, background: float) -> np.ndarray:
+    """Cells of a window reached downhill from ``region`` while above ``background`` (bool).
+
+    "Above" compares log-odds with a margin of ``_BACKGROUND_MARGIN``, so that cells left at
+    the prior (whose float32 round trip may land a hair above it) never join.
+    """
     kernel = np.ones((3, 3), np.uint8)
     p32 = p.astype(np.float32)
-    above = p32 > np.float32(background)
+    above = l > float(logit(background)) + _BACKGROUND_MARGIN
     grown = region.copy()
     for _ in range(_GROW_MAX_CELLS):
         reach = cv2.dilate(np.where(grown, p32, np.float32(0.0)), kernel)  # highest neighbour
@@ -172,7 +178,7 @@ def _region_statistics(
     p = 1.0 / (1.0 + np.exp(-win_l))
     region = np.zeros(p.shape, bool)
     region[rows - r0, cols - c0] = True
-    support = _support(p, region, background)
+    support = _support(p, win_l, region, background)
     sr, sc = np.nonzero(support)
     w = p[sr, sc] - background
     res, (x0, y0) = geometry.resolution_m, geometry.origin_m

@@ -242,14 +242,14 @@ class _Instant:
     """
 
     def __init__(self, shape: tuple[int, int]) -> None:
-        self.key: tuple[float, float] | None = None
+        self.key: float | None = None
         self.base = np.zeros(shape, LOGODDS_DTYPE)
         self.total = np.zeros(shape, np.float64)
         self.written = np.zeros(shape, LOGODDS_DTYPE)
         self.touched = np.zeros(shape, bool)
         self._windows: list[tuple[slice, slice]] = []
 
-    def start(self, key: tuple[float, float]) -> None:
+    def start(self, key: float) -> None:
         """Begin a new instant (nothing touched yet)."""
         for win in self._windows:
             self.touched[win] = False
@@ -273,7 +273,7 @@ class _Instant:
         total[fresh] = 0.0
         touched[...] = True
         self._windows.append((rows, cols))
-        total += values  # float64 sum of finite float32 ratios: no overflow
+        total += values  # float64 sum of finite float32 ratios: no overflow, no NaN
         np.clip(base + total, bounds[0], bounds[1], out=cur, casting="same_kind")  # eq. (6)
         written[...] = cur
 
@@ -398,15 +398,16 @@ class FireGrid:
     def _add(self, inc: LogOddsIncrement) -> None:
         """Eq. (6): readings of one instant add their log ratios, and the sum is clamped once.
 
-        An instant is one time stamp applied at one grid time (no prediction between). The
-        log-odds from before the instant and the instant's running sum are kept for the cells
-        it touched, so the clamped result does not depend on the order of its readings:
+        An instant is one grid time (no prediction between): the readings stamped then, and
+        those that arrive late within the time tolerance and are applied at it. The log-odds
+        from before the instant and the instant's running sum are kept for the cells it
+        touched, so the clamped result does not depend on the order of its readings:
         ``(+3, -3)`` and ``(-3, +3)`` at the clamp both give the value before them.
         """
         if inc.values.size == 0:
             return
         rows, cols = inc.window
-        key = (self.time_s, float(inc.time_s))
+        key = self.time_s
         if self._instant is None:
             self._instant = _Instant(self.geometry.shape)
         if self._instant.key != key:

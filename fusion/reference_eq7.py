@@ -141,7 +141,8 @@ def camera_eq7_monte_carlo(
     * paper: ``Lambda = (P_D f + (1 - P_D)(1 - f)) / (P_F f + (1 - P_F)(1 - f))``.
 
     The standard error is the delta method on the binomial ``f``, with ``f (1 - f)`` floored
-    at ``1 / n_on`` so that a cell whose samples never hit fire is not given zero error.
+    at ``(1 - 1 / n_on) / n_on`` (the variance of one hit in ``n_on``) so that a cell whose
+    samples never hit fire is not given zero error.
 
     Args:
         reading: a :class:`fusion.CameraReading` (its image, intrinsics, pose estimate and

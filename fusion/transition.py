@@ -56,9 +56,10 @@ raised: over a 30-minute mission a bump of the background grows in area by ``R0`
 minutes around it, never in height. ``dt = 0`` is the identity. Long steps are split into
 sub-steps with ``a_ij <= 1/4`` (the scheme is stable up to 1; at 1/4 one long step and many
 short ones put the front within ~0.1 m of each other, where near 1 the front moves in
-whole-cell jumps); the split stops early once a sub-step changes nothing. A gap longer than the front needs to cross the grid
-(:func:`crossing_time_s`) takes the model's closed-form limit, the grid's largest probability
-everywhere, so the work of a prediction is bounded by the grid's size whatever the gap.
+whole-cell jumps); the split stops early once no cell has a higher neighbour. A gap longer
+than twice the time the front needs to cross the grid (:func:`crossing_time_s`) takes the
+model's closed-form limit, the grid's largest probability everywhere, so the work of a
+prediction is bounded by the grid's size whatever the gap.
 """
 
 from __future__ import annotations
@@ -85,6 +86,8 @@ NEIGHBOUR_OFFSETS: tuple[tuple[int, int], ...] = (
 )
 _MAX_STEP_FRACTION = 0.25  # largest a_ij per sub-step (stable up to 1; see predict_steps)
 _MCARTHUR_SLOPE_PER_DEG = math.log(2.0) / 10.0  # rate doubles per 10 degrees upslope
+_LIMIT_CROSSINGS = 2.0  # gaps past this many crossing times take the closed-form limit
+_NEIGHBOURHOOD = np.ones((3, 3), np.uint8)
 
 
 @dataclass(frozen=True)
@@ -241,8 +244,10 @@ def crossing_time_s(rates: np.ndarray, shape: tuple[int, int]) -> float:
     """Time after which the front has reached every cell from every other, seconds.
 
     Any cell is at most ``max(ny, nx)`` neighbour steps from any other, and no step takes
-    longer than ``1 / min(rates)``: beyond this time the model's solution is the grid's
-    largest probability everywhere (the reach of the fire covers the grid).
+    longer than ``1 / min(rates)``: beyond this time the level-set model's solution is the
+    grid's largest probability everywhere (the reach of the fire covers the grid). The
+    scheme's smeared front gets there later; :func:`crossing_probabilities` takes the limit
+    from ``_LIMIT_CROSSINGS`` crossing times on.
     """
     return max(shape) / float(np.min(rates))
 
@@ -252,10 +257,13 @@ def crossing_probabilities(
 ) -> tuple[int, np.ndarray]:
     """Sub-step count and per-sub-step fractions ``a_ij`` (float32) for ``dt_s``.
 
-    ``n = 0`` means the gap is beyond :func:`crossing_time_s` of a grid of ``shape``: the
-    prediction is then its limit (every cell takes the grid's largest probability).
+    ``n = 0`` means the gap is beyond ``_LIMIT_CROSSINGS`` times :func:`crossing_time_s` of a
+    grid of ``shape``: the prediction is then its limit (every cell takes the grid's largest
+    probability). There the farthest cell lies a whole grid behind the scheme's front, many
+    of its smearing widths (``sqrt(distance * l)``) on grids of ten cells or more, so the
+    scheme itself is within a few per cent of the limit.
     """
-    if shape is not None and dt_s >= crossing_time_s(rates, shape):
+    if shape is not None and dt_s >= _LIMIT_CROSSINGS * crossing_time_s(rates, shape):
         return 0, np.zeros_like(rates, dtype=np.float32)
     total = float(np.max(rates))
     n_steps = max(1, math.ceil(dt_s * total / _MAX_STEP_FRACTION))
@@ -321,8 +329,10 @@ def predict_steps(
         cv2.add(p, gain, dst=p)
         cv2.min(p, 1.0, dst=p)
         _logit32_inplace(p, tmp)
-        cv2.max(p, logodds, dst=p)  # float32 round trip: never below the cell's value
-        cv2.min(p, bounds[1], dst=p)
+        # float32 round trip: never below the cell's value, never above its neighbourhood's
+        cv2.max(p, logodds, dst=p)
+        cv2.dilate(logodds, _NEIGHBOURHOOD, dst=tmp, borderType=cv2.BORDER_REPLICATE)
+        cv2.min(p, tmp, dst=p)
         cv2.copyTo(p, mask, dst=logodds)
 
 

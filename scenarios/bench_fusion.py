@@ -269,6 +269,7 @@ def run_bench(repeats: int = 30, large: int = 2000) -> dict[str, dict[str, float
         "spread": bench_spread(),
     }
     result["camera_update_ms"] = result["grid_400"]["camera_update_ms"]
+    result["front_speed_over_r0"] = result["spread"]["front_speed_over_r0"]
     return result
 
 

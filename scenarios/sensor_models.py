@@ -12,7 +12,8 @@ bench unless a calibration is given (:func:`fusion_models`). What each measured 
 A measured rate is a count, ``k`` of ``n``: the fuser takes its posterior mean under a uniform
 prior, ``(k + 1) / (n + 2)`` (Laplace's rule of succession), which is never 0 or 1, and clips
 ``P_D(d)``, ``P_F(d)`` at ``epsilon = 1 / (n + 2)`` with the larger of the two counts, so the
-clip never moves a measured rate. A calibration that found no IR miss in 80 000 fire pixels
+clip never moves a measured rate (a file without counts keeps its rates and Table 1's
+clip). A calibration that found no IR miss in 80 000 fire pixels
 thus says "misses at most about one in 80 000", where Table 1's "100 %" (whole per cent) says
 "at most 0.5 %" (the fuser's default ``epsilon``, :mod:`fusion.camera`).
 """
@@ -22,7 +23,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from fusion.camera import IR_CAMERA, VISUAL_CAMERA, CameraSensorModel
+from fusion.camera import IR_CAMERA, TABLE_1_EPSILON, VISUAL_CAMERA, CameraSensorModel
 from fusion.fire_sensor import FireSensorModel
 from sensors.calibration import Calibration, SensorCalibration, load_calibration
 
@@ -43,24 +44,34 @@ def succession(rate: float, n: int) -> float:
     return (float(rate) * n + 1.0) / (n + 2.0)
 
 
-def _rates(p_d: float, p_f: float, n_fire: int, n_clear: int) -> dict[str, float]:
-    """``p_d``, ``p_f`` by the rule of succession and the clip that never moves them."""
-    return {
-        "p_d": succession(p_d, n_fire),
-        "p_f": succession(p_f, n_clear),
-        "epsilon": 1.0 / (max(n_fire, n_clear) + 2.0),
-    }
+def _rates(pairs: dict[str, tuple[float, int]]) -> dict[str, float]:
+    """Rates by the rule of succession where their count is known, and the clip.
+
+    ``pairs`` maps ``"p_d"`` / ``"p_f"`` to ``(rate, count)``; a count of 0 (a file without
+    it) keeps the rate as measured. The clip is ``1 / (n + 2)`` with the largest count, so it
+    never moves a rate taken by succession, and at most Table 1's default when no count is
+    known.
+    """
+    out: dict[str, float] = {}
+    counts = [n for _, n in pairs.values() if n > 0]
+    for key, (rate, n) in pairs.items():
+        out[key] = succession(rate, n) if n > 0 else float(rate)
+    out["epsilon"] = min(TABLE_1_EPSILON, 1.0 / (max(counts) + 2.0)) if counts else TABLE_1_EPSILON
+    return out
 
 
 def _camera(default: CameraSensorModel, cal: SensorCalibration) -> CameraSensorModel:
     pixel = cal.pixel or {}
-    if pixel.get("p_d") is not None and pixel.get("n_fire_px") is not None:
-        rates = _rates(pixel["p_d"], pixel["p_f"], pixel["n_fire_px"], pixel["n_clear_px"])
-    elif pixel.get("p_d") is not None:  # pixel rates without their counts: as given
-        rates = {"p_d": float(pixel["p_d"]), "p_f": float(pixel["p_f"])}
-    else:
-        rates = _rates(cal.p_d, cal.p_f, cal.n_fire, cal.n_clear)
-    model = replace(default, **rates)
+    pairs = {}
+    for key, count_key, frame_rate, frame_n in (
+        ("p_d", "n_fire_px", cal.p_d, cal.n_fire),
+        ("p_f", "n_clear_px", cal.p_f, cal.n_clear),
+    ):
+        if pixel.get(key) is not None:  # per pixel, with its count when the file has one
+            pairs[key] = (float(pixel[key]), int(pixel.get(count_key) or 0))
+        else:  # no pixel figure: the frame-level rate
+            pairs[key] = (float(frame_rate), int(frame_n))
+    model = replace(default, **_rates(pairs))
     taper = _taper(cal)
     if taper:
         model = replace(model, range_m=taper["range_m"], taper_exponent=taper["exponent_k"])
@@ -81,7 +92,9 @@ def fusion_models(
     if not isinstance(calibration, Calibration):
         calibration = load_calibration(calibration)
     cal = calibration.uv
-    uv = replace(FireSensorModel(), **_rates(cal.p_d, cal.p_f, cal.n_fire, cal.n_clear))
+    uv = replace(
+        FireSensorModel(), **_rates({"p_d": (cal.p_d, cal.n_fire), "p_f": (cal.p_f, cal.n_clear)})
+    )
     taper = _taper(calibration.uv)
     if taper:
         uv = replace(uv, max_range_m=taper["range_m"], taper_exponent=taper["exponent_k"])

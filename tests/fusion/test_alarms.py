@@ -9,6 +9,7 @@ from fusion import (
     AlarmTracker,
     FireGrid,
     FusionInputError,
+    GridConfig,
     GridGeometry,
     extract_alarms,
     logit,
@@ -198,3 +199,12 @@ def test_background_must_be_below_the_threshold():
     geo = GridGeometry.flat((0.0, 0.0), 1.0, (5, 5))
     with pytest.raises(FusionInputError, match=r"alarms\.background"):
         extract_alarms(np.zeros((5, 5), np.float32), None, 0.5, geo, background=0.6)
+
+
+@pytest.mark.parametrize("prior", [0.01, 0.02, 0.05, 0.1])
+def test_cells_left_at_the_prior_never_join_the_support(prior):
+    geo = GridGeometry.flat((0.0, 0.0), 1.0, (200, 200))
+    g = FireGrid(geo, GridConfig(prior=prior))
+    g.logodds[100:103, 120:123] = np.float32(logit(0.9))
+    (alarm,) = g.alarms()
+    assert alarm.support_cells == 9 and not alarm.at_border

@@ -443,3 +443,34 @@ def test_sub_pixel_gaussians_against_the_uniform_cell():
     assert inside.sum() == 3600
     assert df.max() <= 0.1
     assert np.sqrt(np.mean(df**2)) <= 0.025
+
+
+def test_marginal_is_eq7_of_the_whole_image_by_brute_force():
+    """Eq. (7) on a 4 x 4 image from the pixel model itself, not from the derivation.
+
+    Under ~h_i every pixel is fire with probability P_F, whatever the pose; under h_i the pixel
+    that cell i projects to at pose q is fire with P_D instead. Eq. (7) sums the likelihood of
+    the *whole image* over a discrete pose distribution (five poses, five pixels); the ratio
+    must be the marginal likelihood of the fire fraction f = sum_q w_q s(m(q)).
+    """
+    p_d, p_f = 0.9, 0.03
+    image = np.zeros((4, 4), bool)
+    image[1, 1] = image[1, 2] = image[3, 0] = True
+    poses = [((1, 1), 0.4), ((1, 2), 0.2), ((2, 1), 0.2), ((0, 1), 0.1), ((2, 2), 0.1)]
+
+    def image_likelihood(fire_pixel):
+        like = 1.0
+        for r in range(4):
+            for c in range(4):
+                rate = p_d if (r, c) == fire_pixel else p_f
+                like *= rate if image[r, c] else 1.0 - rate
+        return like
+
+    under_h = sum(w * image_likelihood(px) for px, w in poses)
+    under_not_h = image_likelihood(None)
+    f = sum(w for px, w in poses if image[px])
+    d = np.array([10.0])
+    for lik, agrees in (("marginal", True), ("paper", False)):
+        model = CameraSensorModel(p_d=p_d, p_f=p_f, likelihood=lik)
+        got = float(camera_log_ratio(model, np.array([f]), d)[0])
+        assert (got == pytest.approx(math.log(under_h / under_not_h), abs=1e-5)) is agrees

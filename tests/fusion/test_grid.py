@@ -327,3 +327,17 @@ def test_a_long_gap_is_bounded_and_an_absurd_one_is_an_error():
     with pytest.raises(FusionInputError, match="max_gap_s"):
         g.apply(reading(1.7e9, True))
     assert g.time_s == 86400.0
+
+
+def test_late_readings_join_the_instant_they_are_applied_at():
+    """5.0, then 4.8 (late, within the tolerance), then 5.0: one instant, one clamp."""
+    ends = []
+    for order in ((5.0, 3.0), (4.8, -3.0), (5.0, 0.0)), ((5.0, 0.0), (4.8, -3.0), (5.0, 3.0)):
+        g = small_grid()
+        g.predict_to(5.0)
+        g.logodds[...] = g.bounds[1]
+        for t, v in order:
+            g.apply_increment(_flat_increment(t, v))
+        ends.append(g.logodds.copy())
+    np.testing.assert_array_equal(ends[0], ends[1])
+    np.testing.assert_allclose(ends[0], np.float32(small_grid().bounds[1]))

@@ -220,3 +220,13 @@ def test_long_gap_below_the_limit_is_bounded_work():
     t = 0.9 * crossing_time_s(neighbour_rates(model, 1.0), (201, 201))
     g.predict_to(t)  # ~2600 s in at most max(shape) * ratio sub-steps
     assert g.probability()[100, 200] > 0.5  # the front has crossed the half-width on the axis
+
+
+def test_no_cell_rises_above_its_neighbourhood_even_near_the_clamp():
+    g = FireGrid(GridGeometry.flat((0.0, 0.0), 1.0, (30, 30)), spread=SpreadModel(0.3))
+    rng = np.random.default_rng(2)
+    g.logodds[...] = np.float32(rng.uniform(7.5, 9.0, g.geometry.shape))
+    top = float(g.logodds.max())
+    for t in np.arange(1.0, 601.0, 1.0):
+        g.predict_to(float(t))
+    assert float(g.logodds.max()) <= top  # no upward ratchet from float32 round trips

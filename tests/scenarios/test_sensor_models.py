@@ -43,3 +43,14 @@ def test_perfect_measured_rate_becomes_its_sample_size(tmp_path):
     p_d, p_f = ir.detection_probabilities(np.array([10.0]))
     assert float(p_d[0]) == pytest.approx(999 / 1000, rel=1e-6)  # not clipped
     assert float(p_f[0]) == pytest.approx(1 / 5000, rel=1e-5)
+
+
+def test_a_file_without_counts_keeps_its_rates(tmp_path):
+    uv = SensorCalibration(0.93, 0.06, (0.9, 0.95), (0.04, 0.08), 500, 0, 0, None, None)
+    cam = SensorCalibration(0.97, 0.09, (0.9, 1.0), (0.07, 0.11), 300, 0, 0, {"p_d": 0.8}, None)
+    path = tmp_path / "calibration.json"
+    save_calibration(Calibration(uv, cam, cam), path)
+    models = fusion_models(path)
+    assert (models["uv"].p_d, models["uv"].p_f, models["uv"].epsilon) == (0.93, 0.06, 0.005)
+    # pixel p_d with no count, no pixel p_f: the frame-level p_f
+    assert (models["ir"].p_d, models["ir"].p_f) == (0.8, 0.09)
