@@ -11,8 +11,8 @@ plus the DEM error); both are propagated with the Unscented Transform
 (:mod:`fusion.image_expectation`), the probability that the cell's pixel is segmented fire.
 Two likelihoods are built on that one ``f_i`` (:attr:`CameraSensorModel.likelihood`):
 
-``"paper"``, eq. (15) as written, sums ``p(s | m) p(m)`` under each hypothesis and takes the
-ratio of the two sums::
+``"paper"`` (the default), eq. (15) as written, sums ``p(s | m) p(m)`` under each hypothesis
+and takes the ratio of the two sums::
 
     p(S | h_i)  = P_D f_i + (1 - P_D) (1 - f_i)       (eq. 10 on fire pixels, 12 elsewhere)
     p(S | ~h_i) = P_F f_i + (1 - P_F) (1 - f_i)       (eqs. 11 and 13)
@@ -20,7 +20,7 @@ ratio of the two sums::
 The ratio exceeds 1 exactly when ``f_i > 1/2``, whatever ``P_D`` and ``P_F``: a cell gains
 evidence only when more than half of its pixel Gaussian is fire.
 
-``"marginal"`` (the default) is eq. (7) itself under the image model that eqs. (10)-(13)
+``"marginal"`` is eq. (7) itself under the image model that eqs. (10)-(13)
 describe. Given the pose ``q``, cell ``i`` explains one pixel, ``m_i(q)``: it is fire with
 probability ``P_D`` under ``h_i`` and ``P_F`` under ``~h_i``; every other pixel is whatever
 the rest of the world makes it, with the same distribution ``p_0`` under both hypotheses (that
@@ -45,8 +45,14 @@ Frames are independent evidence in the grid (eq. 4); the pose *errors* of succes
 are not (a navigation bias lasts for many frames). Under ``"marginal"`` a bias shifts every
 frame's evidence the same way, so repeated frames pile evidence on the cells around the fire
 that the bias points to, and its spread over the pose uncertainty adds up frame after frame
-where a single pose would not. ``firebench bench fusion`` and the bundled scenarios measure
-the effect (final error, NEES, false confirmations) for both models.
+where a single pose would not. Measured over 20 seeds of each bundled scenario (README):
+both models confirm the same fires, but under ``"marginal"`` the confirmed region of the
+2 m shrub of ``paper_field_test`` grows to 27 cells (7 under ``"paper"``), 58 % of its mass
+more than 2 m from the fire, the final error is no smaller and the NEES falls to 0.4-0.7
+(an overstated covariance), while ``"paper"`` keeps it inside the chi-square band. That is
+why ``"paper"`` is the default; ``"marginal"`` is the exact eq. (7) for readers whose pose
+errors are independent from frame to frame, and the one that sees fires smaller than the
+pose uncertainty (:func:`camera_log_ratio`, tests).
 
 For cameras the weighting functions of eqs. (8)-(9) depend on the distance ``d`` only:
 ``P_D(d) = P_edge + c(d) (P_D - P_edge)`` with ``c(d) = 1 - (d / range)^(2k)`` clipped to
@@ -188,7 +194,7 @@ class CameraSensorModel:
     taper_exponent: float = 2.0
     epsilon: float = TABLE_1_EPSILON
     near_m: float = 0.5
-    likelihood: str = "marginal"
+    likelihood: str = "paper"
 
     def __post_init__(self) -> None:
         validate_detector(

@@ -284,8 +284,8 @@ class FuserSpec:
             it, as the paper does for MARVIN).
         terrain_occlusion: the bundled fuser leaves out of each camera update the cells that
             the DEM hides from the camera (:func:`fusion.terrain_visibility`).
-        camera_likelihood: ``marginal`` (eq. 7's expectation of the per-pixel likelihood
-            ratio, the default) or ``paper`` (eq. 15 as written); :mod:`fusion.camera`.
+        camera_likelihood: ``paper`` (eq. 15 as written, the default) or ``marginal`` (eq.
+            7's expectation of the per-pixel likelihood ratio); :mod:`fusion.camera` says why.
         calibration: a ``calibration.json`` whose measured rates the fuser uses instead of
             Table 1 (relative to the scenario file); None: Table 1.
         fuser: import path ``package.module:Name`` of the fuser (None: firebench's grid).
@@ -302,7 +302,7 @@ class FuserSpec:
     gate_m: float = 10.0
     uv_pose_samples: int = 0
     terrain_occlusion: bool = True
-    camera_likelihood: Literal["marginal", "paper"] = "marginal"
+    camera_likelihood: Literal["paper", "marginal"] = "paper"
     calibration: str | None = None
     fuser: str | None = None
     segmenter: str | None = None
