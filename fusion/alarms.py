@@ -8,12 +8,11 @@ order moments of the region R"), computed so that they describe where the fire m
 
 1. **The blob, not its cut.** The cells over the threshold are the top of a blob; their
    moments shrink it (a Gaussian blob cut at its half-height keeps a third of its variance).
-   The moments are taken over the region's *support*: the cells reached from ``R`` going
-   downhill (8-connected; a cell joins when its probability is at most that of its highest
-   neighbour already in the support) while the probability stays above the grid's
-   ``background`` (its prior: a cell at or below it carries no evidence of
-   fire), with weights ``p - background``. Growing stops where the ground rises again, so a
-   neighbouring blob is not swallowed, and within ``_GROW_MAX_CELLS`` of the region.
+   The moments are taken over the region's *support*, its catchment: the cells above the
+   grid's ``background`` (its prior: a cell at or below it carries no evidence of fire) whose
+   steepest-ascent path (each cell to its highest neighbour, 8-connected) reaches ``R``
+   within ``_GROW_MAX_CELLS`` steps, with weights ``p - background``. A cell that drains to
+   another hill, even one under the threshold, is not part of the blob.
 2. **The cell's own extent.** A cell says "fire somewhere in this square": each cell is a
    uniform square on its terrain plane (``res^2 / 12`` per horizontal axis, the slope carrying
    it into ``z``) plus the DEM error, and the support's covariance is that of the mixture of
@@ -109,23 +108,50 @@ def cell_covariance(
     return out
 
 
-def _support(p: np.ndarray, l: np.ndarray, region: np.ndarray, background: float) -> np.ndarray:
-    """Cells of a window reached downhill from ``region`` while above ``background`` (bool).
+def _catchments(logodds: np.ndarray, labels: np.ndarray, background: float) -> np.ndarray:
+    """Region label (1..n) of every cell that drains to a region, 0 elsewhere: (ny, nx) int32.
 
-    "Above" compares log-odds with a margin of ``_BACKGROUND_MARGIN``, so that cells left at
-    the prior (whose float32 round trip may land a hair above it) never join.
+    A cell above ``background`` (log-odds compared with a margin of ``_BACKGROUND_MARGIN``, so
+    that cells left at the prior, whose float32 round trip may land a hair above it, never
+    join) points to its highest neighbour when that one is higher; following the pointers
+    for at most ``_GROW_MAX_CELLS`` steps, it joins the region it reaches. Cells whose path
+    ends on a lower hill (a local maximum under the threshold) join none. All regions at
+    once, over the cells above the background only.
     """
-    kernel = np.ones((3, 3), np.uint8)
-    p32 = p.astype(np.float32)
-    above = l > float(logit(background)) + _BACKGROUND_MARGIN
-    grown = region.copy()
+    ny, nx = logodds.shape
+    out = labels.copy()
+    cand = np.flatnonzero(
+        (logodds.ravel() > float(logit(background)) + _BACKGROUND_MARGIN) & (labels.ravel() == 0)
+    )
+    if cand.size == 0:
+        return out
+    padded = np.pad(logodds, 1, mode="constant", constant_values=-np.inf)
+    r, c = np.divmod(cand, nx)
+    best = np.full(cand.size, -np.inf, dtype=logodds.dtype)
+    target = np.full(cand.size, -1, dtype=np.intp)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr == 0 and dc == 0:
+                continue
+            v = padded[r + 1 + dr, c + 1 + dc]
+            take = v > best
+            best = np.where(take, v, best)
+            target = np.where(take, (r + dr) * nx + (c + dc), target)
+    uphill = best > logodds.ravel()[cand]
+    pointer = np.full(ny * nx, -1, dtype=np.intp)
+    pointer[cand[uphill]] = target[uphill]
+    flat_out = out.ravel()
+    walking, at = cand[uphill], target[uphill]
     for _ in range(_GROW_MAX_CELLS):
-        reach = cv2.dilate(np.where(grown, p32, np.float32(0.0)), kernel)  # highest neighbour
-        new = above & ~grown & (p32 <= reach) & (cv2.dilate(grown.view(np.uint8), kernel) > 0)
-        if not new.any():
+        if walking.size == 0:
             break
-        grown |= new
-    return grown
+        found = flat_out[at]
+        hit = found > 0
+        flat_out[walking[hit]] = found[hit]
+        nxt = pointer[at[~hit]]
+        more = nxt >= 0
+        walking, at = walking[~hit][more], nxt[more]
+    return out
 
 
 def _weighted_moments(xyz: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -165,31 +191,30 @@ def _peak(xyz: np.ndarray, w: np.ndarray, l: np.ndarray, res: float) -> np.ndarr
     return fallback
 
 
-def _region_statistics(
-    logodds: np.ndarray, flat: np.ndarray, geometry, background: float
+def _support_statistics(
+    logodds: np.ndarray, support: np.ndarray, geometry, background: float
 ) -> tuple[np.ndarray, np.ndarray, int, bool]:
-    """Mean, covariance, support size and border flag of one region (module docstring)."""
+    """Mean, covariance, support size and border flag over one support (module docstring).
+
+    Args:
+        logodds: (ny, nx) grid log-odds.
+        support: (n,) flat indices of the support's cells.
+        geometry: the grid's geometry.
+        background: the background probability (weights ``p - background``).
+    """
     ny, nx = logodds.shape
-    rows, cols = np.divmod(flat, nx)
-    g = _GROW_MAX_CELLS
-    r0, r1 = max(int(rows.min()) - g, 0), min(int(rows.max()) + g + 1, ny)
-    c0, c1 = max(int(cols.min()) - g, 0), min(int(cols.max()) + g + 1, nx)
-    win_l = logodds[r0:r1, c0:c1].astype(np.float64)
-    p = 1.0 / (1.0 + np.exp(-win_l))
-    region = np.zeros(p.shape, bool)
-    region[rows - r0, cols - c0] = True
-    support = _support(p, win_l, region, background)
-    sr, sc = np.nonzero(support)
-    w = p[sr, sc] - background
+    gr, gc = np.divmod(support, nx)
+    l = logodds.ravel()[support].astype(np.float64)
+    w = 1.0 / (1.0 + np.exp(-l)) - background
     res, (x0, y0) = geometry.resolution_m, geometry.origin_m
-    gr, gc = sr + r0, sc + c0
-    z = geometry.elevation_m
-    xyz = np.column_stack([x0 + (gc + 0.5) * res, y0 + (gr + 0.5) * res, z[gr, gc]])
+    xyz = np.column_stack(
+        [x0 + (gc + 0.5) * res, y0 + (gr + 0.5) * res, geometry.elevation_m[gr, gc]]
+    )
     gx, gy = geometry.elevation_gradient
     ccov = cell_covariance(res, gx[gr, gc], gy[gr, gc], geometry.elevation_sigma_m)
     at_border = bool(gr.min() == 0 or gc.min() == 0 or gr.max() == ny - 1 or gc.max() == nx - 1)
     if at_border:  # complete the blob beyond the border by central symmetry about its peak
-        peak = _peak(xyz, w, win_l[sr, sc], res)
+        peak = _peak(xyz, w, l, res)
         mirror = 2.0 * peak - xyz
         lo = np.array([x0, y0])
         hi = lo + res * np.array([nx, ny])
@@ -199,7 +224,52 @@ def _region_statistics(
         ccov = np.concatenate([ccov, ccov[out]])
     mean, cov = _weighted_moments(xyz, w)
     cov += np.einsum("n,nij->ij", w, ccov) / w.sum()  # the mixture of the cells' squares
-    return mean, cov, int(sr.size), at_border
+    return mean, cov, int(support.size), at_border
+
+
+def _all_support_statistics(
+    logodds: np.ndarray, labels: np.ndarray, region_labels: np.ndarray, geometry, background: float
+) -> list[tuple[np.ndarray, np.ndarray, int, bool]]:
+    """:func:`_support_statistics` of every region, vectorised over the regions.
+
+    Regions whose support touches the border (rare) go through :func:`_support_statistics`
+    for the completion; the others are summed at once, about each support's first cell.
+    """
+    ny, nx = logodds.shape
+    basin = _catchments(logodds, labels, background).ravel()
+    cells = np.flatnonzero(basin)
+    cells = cells[np.argsort(basin[cells], kind="stable")]
+    n_regions = int(labels.max())
+    edges = np.searchsorted(basin[cells], np.arange(1, n_regions + 2))
+    gr, gc = np.divmod(cells, nx)
+    w = 1.0 / (1.0 + np.exp(-logodds.ravel()[cells].astype(np.float64))) - background
+    res, (x0, y0) = geometry.resolution_m, geometry.origin_m
+    xyz = np.column_stack(
+        [x0 + (gc + 0.5) * res, y0 + (gr + 0.5) * res, geometry.elevation_m[gr, gc]]
+    )
+    gx, gy = geometry.elevation_gradient
+    ccov = cell_covariance(res, gx[gr, gc], gy[gr, gc], geometry.elevation_sigma_m)
+    starts = edges[:-1]
+    edge_cell = (gr == 0) | (gc == 0) | (gr == ny - 1) | (gc == nx - 1)
+    at_border = np.maximum.reduceat(edge_cell, starts)
+    sizes = np.diff(edges)
+    total = np.add.reduceat(w, starts)
+    d = xyz - np.repeat(xyz[starts], sizes, axis=0)
+    m1 = np.add.reduceat(w[:, None] * d, starts) / total[:, None]
+    m2 = np.add.reduceat(w[:, None, None] * d[:, :, None] * d[:, None, :], starts)
+    cell_part = np.add.reduceat(w[:, None, None] * ccov, starts)
+    mean = xyz[starts] + m1
+    cov = (m2 + cell_part) / total[:, None, None] - m1[:, :, None] * m1[:, None, :]
+    out = []
+    for label in region_labels.tolist():
+        k = label - 1
+        if at_border[k]:
+            out.append(
+                _support_statistics(logodds, cells[starts[k] : edges[k + 1]], geometry, background)
+            )
+        else:
+            out.append((mean[k], cov[k], int(sizes[k]), False))
+    return out
 
 
 def extract_alarms(
@@ -254,16 +324,25 @@ def extract_alarms(
     ends = np.append(starts[1:], lab.size)
     mass = np.add.reduceat(p, starts)
     peak = np.maximum.reduceat(p, starts)
-    regions = []
-    for k, (s, e) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
-        if background is None:  # eq. (16) as written: the region's cells, weights p
-            mean, cov = _weighted_moments(xyz[s:e], p[s:e])
-            n_support, at_border = e - s, False
-        else:
-            mean, cov, n_support, at_border = _region_statistics(logodds, flat[s:e], geometry, bg)
-        regions.append(
-            AlarmRegion(flat[s:e], mean, cov, float(mass[k]), float(peak[k]), n_support, at_border)
+    if background is None:  # eq. (16) as written: the region's cells, weights p
+        ref = np.repeat(xyz[starts], ends - starts, axis=0)
+        d = xyz - ref  # moments about each region's first cell, then centred
+        m1 = np.add.reduceat(p[:, None] * d, starts) / mass[:, None]
+        m2 = np.add.reduceat(p[:, None, None] * d[:, :, None] * d[:, None, :], starts)
+        mean = xyz[starts] + m1
+        cov = m2 / mass[:, None, None] - m1[:, :, None] * m1[:, None, :]
+        stats = [
+            (mean[k], cov[k], e - s, False)
+            for k, (s, e) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True))
+        ]
+    else:
+        stats = _all_support_statistics(logodds, labels, lab[starts], geometry, bg)
+    regions = [
+        AlarmRegion(flat[s:e], mean, cov, float(mass[k]), float(peak[k]), n_support, at_border)
+        for k, (s, e, (mean, cov, n_support, at_border)) in enumerate(
+            zip(starts.tolist(), ends.tolist(), stats, strict=True)
         )
+    ]
     regions.sort(key=lambda a: -a.mass)
     return regions
 
