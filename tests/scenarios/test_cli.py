@@ -24,11 +24,24 @@ def test_bench_fusion_writes_the_documented_keys(tmp_path, capsys):
     path = tmp_path / "b.json"
     assert main(["bench", "fusion", "--repeats", "1", "--large", "600", "--json", str(path)]) == 0
     data = json.loads(path.read_text())
-    assert set(data) == {"grid_400", "grid_600", "ut_vs_mc"}
+    assert set(data) == {
+        "grid_400",
+        "grid_600",
+        "ut_vs_mc",
+        "camera_models",
+        "spread",
+        "camera_update_ms",
+        "front_speed_over_r0",
+    }
     for grid in ("grid_400", "grid_600"):
         assert {"predict_ms", "fire_update_ms", "camera_update_ms", "alarms_ms"} <= set(data[grid])
         assert data[grid]["camera_footprint_cells"] >= 20000
-    assert {"speedup", "max_abs_dp"} <= set(data["ut_vs_mc"])
+    assert "speedup" in data["ut_vs_mc"]
+    for model in ("marginal", "paper"):
+        figures = data["camera_models"][model]
+        assert {"max_abs_dp_vs_mc", "mc_noise_floor_dp", "camera_update_ms"} <= set(figures)
+        assert figures["mc_samples"] >= 10_000
+    assert 0.9 <= data["spread"]["front_speed_over_r0"] <= 1.1
     assert json.loads(capsys.readouterr().out) == data
 
 
