@@ -154,14 +154,23 @@ def _catchments(logodds: np.ndarray, labels: np.ndarray, background: float) -> n
     return out
 
 
-def _weighted_moments(xyz: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Weighted mean (3,) and second central moments (3, 3), about the first point."""
-    ref = xyz[0]
-    d = xyz - ref
-    total = float(w.sum())
-    m1 = (w[:, None] * d).sum(axis=0) / total
-    m2 = np.einsum("n,ni,nj->ij", w, d, d) / total
-    return ref + m1, m2 - np.outer(m1, m1)
+def _grouped_moments(
+    xyz: np.ndarray, w: np.ndarray, starts: np.ndarray, cell_cov: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted means (k, 3) and covariances (k, 3, 3) of consecutive groups of points.
+
+    Groups start at ``starts``; moments are taken about each group's first point (small
+    numbers, no cancellation), then centred. ``cell_cov`` (n, 3, 3), when given, adds each
+    point's own covariance: the covariance of the mixture of the points' distributions.
+    """
+    sizes = np.diff(np.append(starts, w.size))
+    total = np.add.reduceat(w, starts)
+    d = xyz - np.repeat(xyz[starts], sizes, axis=0)
+    m1 = np.add.reduceat(w[:, None] * d, starts) / total[:, None]
+    m2 = np.add.reduceat(w[:, None, None] * d[:, :, None] * d[:, None, :], starts)
+    if cell_cov is not None:
+        m2 += np.add.reduceat(w[:, None, None] * cell_cov, starts)
+    return xyz[starts] + m1, m2 / total[:, None, None] - m1[:, :, None] * m1[:, None, :]
 
 
 def _peak(xyz: np.ndarray, w: np.ndarray, l: np.ndarray, res: float) -> np.ndarray:
@@ -191,58 +200,43 @@ def _peak(xyz: np.ndarray, w: np.ndarray, l: np.ndarray, res: float) -> np.ndarr
     return fallback
 
 
-def _support_statistics(
-    logodds: np.ndarray, support: np.ndarray, geometry, background: float
-) -> tuple[np.ndarray, np.ndarray, int, bool]:
-    """Mean, covariance, support size and border flag over one support (module docstring).
+def _completed(
+    xyz: np.ndarray, w: np.ndarray, l: np.ndarray, cell_cov: np.ndarray, geometry
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A border-cut support completed by central symmetry about its peak (module docstring).
 
-    Args:
-        logodds: (ny, nx) grid log-odds.
-        support: (n,) flat indices of the support's cells.
-        geometry: the grid's geometry.
-        background: the background probability (weights ``p - background``).
+    Each point whose mirror image about the peak falls outside the grid adds that image with
+    its weight and cell covariance; returns the extended ``(xyz, w, cell_cov)``.
     """
-    ny, nx = logodds.shape
-    gr, gc = np.divmod(support, nx)
-    l = logodds.ravel()[support].astype(np.float64)
-    w = 1.0 / (1.0 + np.exp(-l)) - background
-    res, (x0, y0) = geometry.resolution_m, geometry.origin_m
-    xyz = np.column_stack(
-        [x0 + (gc + 0.5) * res, y0 + (gr + 0.5) * res, geometry.elevation_m[gr, gc]]
+    ny, nx = geometry.shape
+    res = geometry.resolution_m
+    mirror = 2.0 * _peak(xyz, w, l, res) - xyz
+    lo = np.asarray(geometry.origin_m)
+    hi = lo + res * np.array([nx, ny])
+    out = np.any((mirror[:, :2] < lo) | (mirror[:, :2] >= hi), axis=1)
+    return (
+        np.concatenate([xyz, mirror[out]]),
+        np.concatenate([w, w[out]]),
+        np.concatenate([cell_cov, cell_cov[out]]),
     )
-    gx, gy = geometry.elevation_gradient
-    ccov = cell_covariance(res, gx[gr, gc], gy[gr, gc], geometry.elevation_sigma_m)
-    at_border = bool(gr.min() == 0 or gc.min() == 0 or gr.max() == ny - 1 or gc.max() == nx - 1)
-    if at_border:  # complete the blob beyond the border by central symmetry about its peak
-        peak = _peak(xyz, w, l, res)
-        mirror = 2.0 * peak - xyz
-        lo = np.array([x0, y0])
-        hi = lo + res * np.array([nx, ny])
-        out = np.any((mirror[:, :2] < lo) | (mirror[:, :2] >= hi), axis=1)
-        xyz = np.concatenate([xyz, mirror[out]])
-        w = np.concatenate([w, w[out]])
-        ccov = np.concatenate([ccov, ccov[out]])
-    mean, cov = _weighted_moments(xyz, w)
-    cov += np.einsum("n,nij->ij", w, ccov) / w.sum()  # the mixture of the cells' squares
-    return mean, cov, int(support.size), at_border
 
 
-def _all_support_statistics(
+def _support_statistics(
     logodds: np.ndarray, labels: np.ndarray, region_labels: np.ndarray, geometry, background: float
 ) -> list[tuple[np.ndarray, np.ndarray, int, bool]]:
-    """:func:`_support_statistics` of every region, vectorised over the regions.
+    """Mean, covariance, support size and border flag of every region (module docstring).
 
-    Regions whose support touches the border (rare) go through :func:`_support_statistics`
-    for the completion; the others are summed at once, about each support's first cell.
+    All regions are summed at once over their supports; the few whose support touches the
+    grid's border are completed by symmetry and summed again on their own.
     """
     ny, nx = logodds.shape
     basin = _catchments(logodds, labels, background).ravel()
     cells = np.flatnonzero(basin)
     cells = cells[np.argsort(basin[cells], kind="stable")]
-    n_regions = int(labels.max())
-    edges = np.searchsorted(basin[cells], np.arange(1, n_regions + 2))
+    edges = np.searchsorted(basin[cells], np.arange(1, int(labels.max()) + 2))
     gr, gc = np.divmod(cells, nx)
-    w = 1.0 / (1.0 + np.exp(-logodds.ravel()[cells].astype(np.float64))) - background
+    l = logodds.ravel()[cells].astype(np.float64)
+    w = 1.0 / (1.0 + np.exp(-l)) - background
     res, (x0, y0) = geometry.resolution_m, geometry.origin_m
     xyz = np.column_stack(
         [x0 + (gc + 0.5) * res, y0 + (gr + 0.5) * res, geometry.elevation_m[gr, gc]]
@@ -252,23 +246,17 @@ def _all_support_statistics(
     starts = edges[:-1]
     edge_cell = (gr == 0) | (gc == 0) | (gr == ny - 1) | (gc == nx - 1)
     at_border = np.maximum.reduceat(edge_cell, starts)
-    sizes = np.diff(edges)
-    total = np.add.reduceat(w, starts)
-    d = xyz - np.repeat(xyz[starts], sizes, axis=0)
-    m1 = np.add.reduceat(w[:, None] * d, starts) / total[:, None]
-    m2 = np.add.reduceat(w[:, None, None] * d[:, :, None] * d[:, None, :], starts)
-    cell_part = np.add.reduceat(w[:, None, None] * ccov, starts)
-    mean = xyz[starts] + m1
-    cov = (m2 + cell_part) / total[:, None, None] - m1[:, :, None] * m1[:, None, :]
+    mean, cov = _grouped_moments(xyz, w, starts, ccov)
     out = []
     for label in region_labels.tolist():
         k = label - 1
+        part = slice(starts[k], edges[k + 1])
         if at_border[k]:
-            out.append(
-                _support_statistics(logodds, cells[starts[k] : edges[k + 1]], geometry, background)
-            )
+            done = _completed(xyz[part], w[part], l[part], ccov[part], geometry)
+            (m,), (c,) = _grouped_moments(done[0], done[1], np.zeros(1, np.intp), done[2])
+            out.append((m, c, int(edges[k + 1] - starts[k]), True))
         else:
-            out.append((mean[k], cov[k], int(sizes[k]), False))
+            out.append((mean[k], cov[k], int(edges[k + 1] - starts[k]), False))
     return out
 
 
@@ -325,18 +313,13 @@ def extract_alarms(
     mass = np.add.reduceat(p, starts)
     peak = np.maximum.reduceat(p, starts)
     if background is None:  # eq. (16) as written: the region's cells, weights p
-        ref = np.repeat(xyz[starts], ends - starts, axis=0)
-        d = xyz - ref  # moments about each region's first cell, then centred
-        m1 = np.add.reduceat(p[:, None] * d, starts) / mass[:, None]
-        m2 = np.add.reduceat(p[:, None, None] * d[:, :, None] * d[:, None, :], starts)
-        mean = xyz[starts] + m1
-        cov = m2 / mass[:, None, None] - m1[:, :, None] * m1[:, None, :]
+        mean, cov = _grouped_moments(xyz, p, starts)
         stats = [
             (mean[k], cov[k], e - s, False)
             for k, (s, e) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True))
         ]
     else:
-        stats = _all_support_statistics(logodds, labels, lab[starts], geometry, bg)
+        stats = _support_statistics(logodds, labels, lab[starts], geometry, bg)
     regions = [
         AlarmRegion(flat[s:e], mean, cov, float(mass[k]), float(peak[k]), n_support, at_border)
         for k, (s, e, (mean, cov, n_support, at_border)) in enumerate(

@@ -147,7 +147,8 @@ class SpreadModel:
         """Documented front speed of the model towards a compass bearing (module docstring).
 
         ``R0 exp(c_w U cos(psi)) exp(c_s slope)``, the rate of the neighbour step in that
-        direction; ``slope_deg`` is the upslope angle along it (when ``slope_aware``).
+        direction (:func:`neighbour_rates` takes it from here); ``slope_deg`` is the upslope
+        angle along it (when ``slope_aware``).
         """
         to = math.radians(direction_deg)
         wind_to = math.radians(self.wind_from_deg + 180.0)
@@ -175,17 +176,12 @@ def neighbour_rates(
         in the order of :data:`NEIGHBOUR_OFFSETS`. On slopes ``l_ij`` is the distance along
         the terrain between the two centres.
     """
-    phi = math.radians(model.wind_from_deg)
-    wind_to = np.array([-math.sin(phi), -math.cos(phi)])  # (east, north) unit vector
     rates = []
     for dr, dc in NEIGHBOUR_OFFSETS:
-        step = np.array([-dc, -dr], dtype=np.float64)  # source -> target, (east, north)
-        length = resolution_m * float(np.hypot(*step))
-        cos_psi = float(step @ wind_to) / float(np.hypot(*step))
-        r = model.rate_of_spread_mps * math.exp(
-            model.wind_coefficient_s_per_m * model.wind_speed_mps * cos_psi
-        )
-        rates.append(np.full((1, 1), r / length))
+        east, north = -dc, -dr  # the step source -> target
+        bearing = math.degrees(math.atan2(east, north))  # clockwise from north
+        flat_rate = model.front_speed_mps(bearing)  # the slope factor comes per cell below
+        rates.append(np.full((1, 1), flat_rate / (resolution_m * math.hypot(east, north))))
     out = np.stack(rates)
     if not model.slope_aware:
         return out
