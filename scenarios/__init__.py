@@ -1,7 +1,14 @@
 """firebench.scenarios: missions, scoring, reports and the ``firebench`` command line.
 
-Ties ``scenes``, ``sensors`` and ``fusion`` together. For now it runs the paper's mission on
-synthetic readings (:mod:`scenarios.fusion_demo`) and the fuser's benchmark.
+The only package that ties ``scenes``, ``sensors`` and ``fusion`` together. A scenario file
+(:mod:`scenarios.spec`, the bundled ones listed by :func:`scenarios.runner.bundled`) is flown
+end to end by :mod:`scenarios.mission`: the MuJoCo world rendered offscreen into IR and
+visual frames and ray-cast for the UV detector, the frames segmented, the readings sent over
+a simulated network to the grid fuser, the alarms dispatching the confirmer. The run is
+scored against the world's ground truth (:mod:`scenarios.scoring`) and reported
+(:mod:`scenarios.report`); :mod:`scenarios.sweep` and :mod:`scenarios.verify` run many seeds
+on Dask, the second checking the scenario's claims over seeds. :mod:`scenarios.fusion_demo`
+is the paper's mission on synthetic readings (no rendering), for the fuser alone.
 """
 
 from scenarios.fusion_demo import DemoConfig, run_demo

@@ -20,6 +20,9 @@ IR and visual cameras).
   ``mj_step`` rate of the same model.
 * ``marker_error_px_mean``, ``marker_error_px_max``: rendered marker centroids against the
   fuser's pinhole projection at 640 x 480 (bar 0.5 px).
+* ``footprint_raster_ms_400``: :func:`scenes.fire_dynamics.rasterise_footprint` of a fire
+  mask whose bounding box is the whole 400 x 400 grid, the worst case (best of 5; it runs
+  for every fire at every grid snapshot; bar 50 ms).
 
 Bars (issue: scenes): ``compile_s <= 5``, ``render_fps_640x480 >= 10``.
 """
@@ -227,6 +230,20 @@ def marker_errors_px(intrinsics: CameraIntrinsics, seed: int = 3) -> np.ndarray:
     return np.linalg.norm(centroids - uv, axis=1)
 
 
+def _raster_ms() -> float:
+    """``footprint_raster_ms_400`` (module docstring): a random blob over a 400 x 400 grid."""
+    from scenes.fire_dynamics import rasterise_footprint
+
+    rng = np.random.default_rng(2)
+    mask = rng.random((400, 400)) < 0.3
+    best = math.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        rasterise_footprint(mask, (0.0, 0.0), 1.0, (0.37, -0.21), 1.0, (400, 400))
+        best = min(best, time.perf_counter() - t0)
+    return round(1e3 * best, 2)
+
+
 def run_bench(repeats: int = 30, step_seconds: float = 20.0) -> dict[str, object]:
     """All figures (module docstring)."""
     config = paper_field_config()
@@ -251,9 +268,11 @@ def run_bench(repeats: int = 30, step_seconds: float = 20.0) -> dict[str, object
     result.update(_step_figures(config, step_seconds))
     result["marker_error_px_mean"] = round(float(errors.mean()), 3)
     result["marker_error_px_max"] = round(float(errors.max()), 3)
+    result["footprint_raster_ms_400"] = _raster_ms()
     result["bars"] = {
         "compile_s<=5": result["compile_s"] <= 5.0,
         "render_fps_640x480>=10": result["render_fps_640x480"] >= 10.0,
         "marker_error_px_mean<=0.5": result["marker_error_px_mean"] <= 0.5,
+        "footprint_raster_ms_400<=50": result["footprint_raster_ms_400"] <= 50.0,
     }
     return result

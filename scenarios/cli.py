@@ -134,6 +134,82 @@ def _sweep(args: argparse.Namespace) -> int:
     return 1 if result["failures"] else 0
 
 
+def _verify(args: argparse.Namespace) -> int:
+    from scenarios.spec import ScenarioError
+    from scenarios.sweep import parse_seeds
+    from scenarios.verify import run_verify, write_verify
+
+    try:
+        seeds = parse_seeds(args.seeds)
+        say = None if args.quiet else (lambda d, n: print(f"run {d}/{n} done", file=sys.stderr))
+        results = run_verify(
+            args.scenarios,
+            seeds,
+            quick=args.quick,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            retries=args.retries,
+            progress=say,
+        )
+    except ScenarioError as exc:
+        print(f"firebench verify: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # e.g. an unreachable --scheduler
+        print(f"firebench verify: --scheduler {args.scheduler}: {exc}", file=sys.stderr)
+        return 2
+    written = write_verify(results, Path(args.out))
+    for r in results:
+        mode = "quick" if r["quick"] else "full"
+        print(f"\n{r['scenario']} ({len(r['seeds'])} seeds, {mode} mode)")
+        print(f"  {'claim':44} {'rate':>11} {'Wilson 95%':>16} {'bound':>8}  verdict")
+        for c in r["claims"]:
+            lo, hi = c["ci95"]
+            rate = f"{c['k']}/{c['n']}={c['rate']:.2f}"
+            verdict = "pass" if c["passed"] else "FAIL"
+            print(
+                f"  {c['name'][:44]:44} {rate:>11} {f'[{lo:.3f}, {hi:.3f}]':>16} "
+                f"{c['sense']} {c['bound']:<5g}  {verdict}"
+            )
+        for x in r["runs"]:
+            if not x["ok"]:
+                print(f"  FAILED run: seed {x['seed']}: {x['error']}", file=sys.stderr)
+        print(f"  {'verified' if r['passed'] else 'NOT verified'}")
+    print(f"\nwrote {', '.join(map(str, written))} (and verify.html)")
+    return 0 if all(r["passed"] for r in results) else 1
+
+
+def _realcheck(args: argparse.Namespace) -> int:
+    from scenarios.plugins import PluginError
+    from scenarios.realcheck import run_realcheck, table_rows
+    from scenarios.spec import ScenarioError
+    from sensors.errors import SensorError
+
+    try:
+        result = run_realcheck(
+            Path(args.real_dir),
+            Path(args.out),
+            scenario=args.scenario,
+            quick=args.quick,
+            synthetic=None if args.synthetic is None else Path(args.synthetic),
+            fps=args.fps,
+            segmenter=args.segmenter,
+            ir_fire_class=args.ir_fire_class,
+            seed=args.seed,
+        )
+    except (ScenarioError, PluginError, SensorError) as exc:
+        print(f"firebench realcheck: {exc}", file=sys.stderr)
+        return 2
+
+    def fmt(v):
+        return "-" if v is None else (str(v) if isinstance(v, int) else f"{v:.4g}")
+
+    print(f"{'kind':13} {'metric':24} {'real':>10} {'synthetic':>10} {'gap':>10}")
+    for kind, k, r, y, g in table_rows(result):
+        print(f"{kind:13} {k:24} {fmt(r):>10} {fmt(y):>10} {fmt(g):>10}")
+    print(f"\nwrote {args.out}/realcheck.json, realcheck.html")
+    return 0
+
+
 def _list(args: argparse.Namespace) -> int:
     from scenarios.runner import bundled
     from scenarios.spec import load_scenario
@@ -390,6 +466,53 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", help="output folder (default: out/sweep_<scenario>)")
     sw.add_argument("--quiet", action="store_true", help="no progress messages")
     sw.set_defaults(func=_sweep)
+    ver = sub.add_parser(
+        "verify",
+        help="check scenarios' claims over seeds (Wilson 95%% intervals); exit 1 when a "
+        "claim is not demonstrated",
+        description="Runs every seed of every scenario on Dask and checks the scenarios' "
+        "claims: at_least b passes when the Wilson 95%% interval's lower end is >= b, "
+        "at_most b when its upper end is <= b; a run that raised counts against every claim.",
+    )
+    ver.add_argument("scenarios", nargs="+", help="bundled scenario names or YAML files")
+    ver.add_argument("--seeds", default="0:30", help="START:STOP or a comma list (default: 0:30)")
+    ver.add_argument("--quick", action="store_true", help="quick mode for every run")
+    ver.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    ver.add_argument(
+        "--workers", type=int, default=2, help="local cluster worker processes (default: 2)"
+    )
+    ver.add_argument("--retries", type=int, default=1, help="retries of a failed run (default: 1)")
+    ver.add_argument(
+        "--out",
+        default="out/verify",
+        help="output folder: verify.json and verify.html (one folder per scenario when "
+        "several are named; default: out/verify)",
+    )
+    ver.add_argument("--quiet", action="store_true", help="no progress messages")
+    ver.set_defaults(func=_verify)
+    rc = sub.add_parser(
+        "realcheck",
+        help="sim-to-real check: one segmenter on labelled real footage and on a scenario's "
+        "synthetic frames; the same statistics side by side",
+        description="REAL_DIR holds clips/<clip>/<frame>.{jpg,png} with clips/<clip>/masks/ "
+        'and clip.json {"fps": F}, images/ with masks/, negatives/, and ir/ with '
+        "ir/labels/ YOLO boxes (every part optional). See README and scenarios/realcheck.py.",
+    )
+    rc.add_argument("real_dir", help="the folder of real footage")
+    side = rc.add_mutually_exclusive_group(required=True)
+    side.add_argument("--scenario", help="run this scenario with --dataset for the synthetic side")
+    side.add_argument("--synthetic", metavar="DIR", help="an exported dataset/ folder instead")
+    rc.add_argument("--quick", action="store_true", help="the scenario's quick mode")
+    rc.add_argument(
+        "--fps", type=float, help="frame rate of clips without clip.json (frames per second)"
+    )
+    rc.add_argument("--segmenter", metavar="MODULE:NAME", help="segmenter under test")
+    rc.add_argument(
+        "--ir-fire-class", type=int, default=1, help="YOLO class of fire in ir/labels (default 1)"
+    )
+    rc.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    rc.add_argument("--out", default="out/realcheck", help="output folder (default out/realcheck)")
+    rc.set_defaults(func=_realcheck)
     return parser
 
 

@@ -178,7 +178,14 @@ def scenario_world_config(s: Scenario, terrain: Terrain) -> WorldConfig:
         terrain=terrain,
         land_cover=land_cover,
         fires=tuple(
-            FireConfig(f.id, f.position_m, f.diameter_m, start_s=f.start_s, spread=f.spread)
+            FireConfig(
+                f.id,
+                f.position_m,
+                f.diameter_m,
+                start_s=f.start_s,
+                spread=f.spread,
+                fuel_search_m=f.fuel_search_m,
+            )
             for f in w.fires
         ),
         distractors=tuple(
@@ -287,6 +294,7 @@ class MissionLog:
     readings: dict = field(default_factory=lambda: {"uv": [], "ir": [], "visual": []})
     status_changes: list = field(default_factory=list)  # (time_s, alarm id, status)
     fire_truth: list = field(default_factory=list)  # (time_s, {fire id: (3,) centre or None})
+    ignitions: dict = field(default_factory=dict)  # fire id -> (x, y) used (fuel search)
     paths: dict = field(default_factory=dict)  # vehicle -> list of (t, x, y, z)
     snapshots: list = field(default_factory=list)  # (time_s, label, probability, footprint)
     frames: list = field(default_factory=list)  # sample sensor frames for the report
@@ -348,6 +356,21 @@ def plugin_classes(
     return seg_cls, fus_cls
 
 
+def make_segmenter(s: Scenario | None, segmenter: str | None = None) -> Segmenter:
+    """The segmenter of a scenario's mission (or ``segmenter``'s import path).
+
+    Constructed with the trained IR threshold of the scenario's calibration (of the reference
+    calibration when ``s`` is None).
+    """
+    if s is None:
+        seg_cls = load_plugin(segmenter, Segmenter) if segmenter else ThresholdSegmenter
+        cal = load_calibration(REFERENCE_CALIBRATION) if REFERENCE_CALIBRATION.is_file() else None
+        thr = None if cal is None else cal.meta.get("ir_threshold_counts")
+        return seg_cls(ir_threshold_counts=None if thr is None else int(thr))
+    seg_cls, _ = plugin_classes(s, segmenter, None)
+    return seg_cls(ir_threshold_counts=_segmenter_threshold(s))
+
+
 def make_plugins(
     s: Scenario,
     geometry: GridGeometry,
@@ -368,8 +391,8 @@ def make_plugins(
     )
     for cam in ("ir", "visual"):  # the camera likelihood the scenario's fuser uses
         models[cam] = dataclasses.replace(models[cam], likelihood=s.fuser.camera_likelihood)
-    seg_cls, fus_cls = plugin_classes(s, segmenter, fuser)
-    seg = seg_cls(ir_threshold_counts=_segmenter_threshold(s))
+    _, fus_cls = plugin_classes(s, None, fuser)
+    seg = make_segmenter(s, segmenter)
     rng = rng if rng is not None else np.random.default_rng([s.seed, 5])
     fus = fus_cls(geometry=geometry, spec=s.fuser, models=models, rng=rng)
     return seg, fus, models
@@ -440,7 +463,13 @@ class _Mission:
         self.world = build_scenario_world(s)
         self.geometry = grid_geometry(s, self.world)
         self.seg, self.fus, self.models = make_plugins(s, self.geometry, segmenter, fuser)
+        self.visual_warm_up = int(getattr(self.seg, "visual_warm_up_frames", 0))
+        self.visual_since_reset = 0
         self.log = MissionLog(s, self.geometry)
+        self.log.ignitions = {
+            f.fire_id: tuple(float(v) for v in f.centre_xy_m) for f in self.world.config.fires
+        }
+        self.view = 0  # which confirmer view (a new one at every dispatch: the segmenter reset)
         self.dataset = dataset
         self.media = media  # video frames and sample frames for a report
         # streams: network, UV tube, IR camera, visual camera (the navigation errors are drawn
@@ -645,24 +674,27 @@ class _Mission:
                 raw = display = self.vis_cam.capture(frame.rgb)
                 t0 = _clock(log, "sensors", t0)
                 mask = np.asarray(self.seg.segment_visual(display), bool)
+                self.visual_since_reset += 1
                 truth = world.category_mask(frame.geom_id, "flame", "embers")
                 k = world.camera_intrinsics(conf.name, "visual")
             t0 = _clock(log, "segmentation", t0)
             est = world.sensor_pose_estimate(conf.name, cam)
-            log.readings[cam].append((t, bool(truth.any()), bool(mask.any())))
-            msg = CameraReading(
-                t,
-                mask,
-                _pinhole(k),
-                _pose(est),
-                est.covariance,
-                self.models[cam],
-                source=f"{conf.name}/{cam}",
-            )
-            self.net.send(t, msg)
+            warming = cam == "visual" and self.visual_since_reset <= self.visual_warm_up
+            if not warming:  # a warm-up mask is empty: not evidence of "no fire in view"
+                log.readings[cam].append((t, bool(truth.any()), bool(mask.any())))
+                msg = CameraReading(
+                    t,
+                    mask,
+                    _pinhole(k),
+                    _pose(est),
+                    est.covariance,
+                    self.models[cam],
+                    source=f"{conf.name}/{cam}",
+                )
+                self.net.send(t, msg)
             self.last_display = display
             spaced = not log.frames or t - log.frames[-1]["time_s"] >= _SNAPSHOT_SPACING_S
-            if self.media and len(log.frames) < _SNAPSHOT_FRAMES and spaced:
+            if self.media and len(log.frames) < _SNAPSHOT_FRAMES and spaced and not warming:
                 log.frames.append(
                     {"time_s": t, "sensor": cam, "image": display, "mask": mask, "truth": truth}
                 )
@@ -674,6 +706,8 @@ class _Mission:
                 log.dataset.append(
                     {
                         "time_s": t,
+                        "view": self.view,
+                        "warm_up": warming,
                         "sensor": cam,
                         "image": display,
                         "raw": raw,
@@ -781,6 +815,8 @@ class _Mission:
             ) from exc
         world.point_gimbal(conf.name, centre)
         self.seg.reset()
+        self.visual_since_reset = 0
+        self.view += 1
         conf.alarm, conf.target_m, conf.monitoring = alarm.id, centre, monitoring
         conf.orbit_centre_m = orbit_centre
         conf.busy_until_s = t + traj.duration_s

@@ -4,9 +4,9 @@
 name: paper_field_test
 description: >
   The paper's experiment. MARVIN sweeps the central 200 m x 200 m of a 400 m field with its UV
-  fire sensor; the grid raises an alarm on the shrub fire and one on the arcing insulators;
-  HELIV orbits each with its IR camera: the false alarm is discarded, the fire confirmed and
-  localised to within 3 m.
+  fire sensor on 10 m lines; the grid raises an alarm on the shrub fire and, in about two
+  seeds of three, one on the intermittently arcing insulators; HELIV orbits each with its IR
+  camera: the false alarm is discarded, the fire confirmed and localised to within 3 m.
 seed: 0
 duration_s: 900
 world:
@@ -34,7 +34,7 @@ fleet:
       ir: {rate_hz: 1.0, width_px: 320, height_px: 240, hfov_deg: 45, supersample: 2}
 mission:
   search_area_m: [100, 300, 100, 300]
-  spacing_m: 20
+  spacing_m: 10
   altitude_agl_m: 30
   speed_m_s: 8
   dispatch: {policy: oldest, orbit_radius_m: 30, orbit_altitude_m: 60, orbit_speed_m_s: 5}
@@ -45,11 +45,37 @@ fuser:
   alarm_threshold: 0.5
   alarm_period_s: 5.0
   confirm_probability: 0.95
+# Every run: the fire confirmed within 3 m, no false alarm confirmed or left pending. Whether
+# the arcs raise an alarm at all depends on the seed (they arc in 30 % of 2 s slots, so a pass
+# over them sees a mix of detections and misses): that, and the rest, are claims over seeds.
 expect:
-  alarms_raised: [2, 2]
-  detection.false_alarms_raised: [1, 1]
-  detection.false_alarms_discarded: [1, 1]
   detection.missed_fires: [0, 0]
+  detection.false_alarms_confirmed: [0, 0]
+  detection.false_alarms_pending: [0, 0]
   detection.final_error_m: [0, 3]
+# Claims over seeds (firebench verify; measured rates in README). The fire is confirmed in
+# about 19 of 20 seeds: in the 20th, HELIV's heading bias (2.5 deg, 2.4 sigma, lasting the
+# whole orbit) shifts the 2 m fire's IR evidence by ~2 m, and the frames, which the grid
+# takes as independent (the paper's assumption) while their pose errors are not, erase the
+# confirmed alarm; at 19 of 20 the strongest demonstrable claim is 0.76.
+claims:
+  - name: the fire is confirmed
+    when: {detection.missed_fires: [0, 0]}
+    at_least: 0.75
+  - name: the fire is localised within 3 m
+    when: {detection.final_error_m: [null, 3]}
+    at_least: 0.75
+  - name: a false alarm is confirmed
+    when: {detection.false_alarms_confirmed: [1, null]}
+    at_most: 0.2
+  - name: a false alarm is left pending
+    when: {detection.false_alarms_pending: [1, null]}
+    at_most: 0.2
+  - name: the arcs raise a false alarm
+    when: {detection.false_alarms_raised: [1, null]}
+    at_least: 0.4
+  - name: the fire's covariance is consistent (NEES within the chi2(2) 99 % point)
+    when: {consistency.nees_mean: [null, 9.21]}
+    at_least: 0.75
 quick:
-  mission: {search_area_m: [130, 250, 150, 260], spacing_m: 22}
+  mission: {search_area_m: [130, 250, 150, 260], spacing_m: 10}

@@ -13,7 +13,13 @@ threshold or None; it should accept and may ignore other keywords):
 * ``segment_ir(counts) -> mask``: (H, W) uint16 14-bit IR counts to an (H, W) bool fire mask;
 * ``segment_visual(rgb) -> mask``: (H, W, 3) uint8 sRGB to an (H, W) bool mask. It is called
   on consecutive frames of one camera and may keep state (flicker); ``reset()`` is called when
-  the camera starts viewing a new alarm.
+  the camera starts viewing a new alarm;
+* optionally ``visual_warm_up_frames`` (int, default 0): how many visual frames after a
+  ``reset()`` the segmenter needs before its masks mean anything (a flicker history). Their
+  masks are not sent to the fuser, which would read an empty warm-up mask as "no fire in
+  view", and ``firebench realcheck`` does not score them;
+* optionally ``segment_still(rgb) -> mask``: one photograph with no history, for
+  ``firebench realcheck``'s still images (without it they are not scored).
 
 **Fuser** (constructed as ``Name(geometry=GridGeometry, spec=FuserSpec, models=dict,
 rng=numpy.random.Generator)``, with ``models`` the fuser's sensor models ``{"uv", "ir",
@@ -105,6 +111,11 @@ class ThresholdSegmenter:
         self.flicker_frames = flicker_frames
         self._buffer = FlickerBuffer(flicker_frames)
 
+    @property
+    def visual_warm_up_frames(self) -> int:
+        """Frames after a reset before the flicker window is full (masks empty until then)."""
+        return self.flicker_frames - 1
+
     def segment_ir(self, counts: np.ndarray) -> np.ndarray:
         """Threshold and clean-up (:func:`sensors.segmentation.segment_ir`)."""
         return segment_ir(counts, self.ir_threshold_counts)
@@ -112,6 +123,10 @@ class ThresholdSegmenter:
     def segment_visual(self, rgb: np.ndarray) -> np.ndarray:
         """Colour and flicker (:func:`sensors.segmentation.segment_visual`)."""
         return segment_visual(rgb, self._buffer, rule=self.visual_rule)
+
+    def segment_still(self, rgb: np.ndarray) -> np.ndarray:
+        """A photograph with no history: the colour rule and the clean-up, no flicker test."""
+        return segment_visual(rgb, None, rule=self.visual_rule, require_flicker=False)
 
     def reset(self) -> None:
         """A new view: empty the flicker buffer."""

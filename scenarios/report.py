@@ -116,8 +116,8 @@ def _figures(log: MissionLog, metrics: dict, out: Path) -> list[tuple[str, str]]
         ax.plot(arr[:, 1], arr[:, 2], lw=1, label=name)
     x0, x1, y0, y1 = s.mission.search_area_m
     ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "w--", lw=0.8, label="search area")
-    for f in s.world.fires:
-        ax.plot(*f.position_m, "r*", ms=12)
+    for f in s.world.fires:  # where it ignited (a spreading fire may have moved to fuel)
+        ax.plot(*log.ignitions.get(f.id, f.position_m), "r*", ms=12)
     for d in s.world.distractors:
         ax.plot(*d.position_m, "kx", ms=6)
     for a in metrics["alarms"]:
@@ -298,6 +298,8 @@ def write_dataset(log: MissionLog, out: Path) -> Path:
         index.append(
             {
                 "time_s": item["time_s"],
+                "view": item.get("view", 0),
+                "warm_up": bool(item.get("warm_up", False)),
                 "sensor": item["sensor"],
                 "image": f"{stem}.png",
                 "mask": f"{stem}_mask.png",

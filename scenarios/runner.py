@@ -5,8 +5,10 @@
 * :func:`run_scenario`: load, fly (:func:`scenarios.mission.run_mission`), score
   (:func:`scenarios.scoring.score`), check the expected bounds, write ``metrics.json`` and the
   report;
-* :func:`regress`: rerun scenarios and compare their metrics with the golden ones in
-  ``scenarios/golden/<name>.json`` (quick mode) within per-metric tolerances (:data:`TOLERANCES`).
+* :func:`compare` and :func:`golden_path`: a run's metrics against the golden ones in
+  ``scenarios/golden/<name>.json`` (quick mode; ``<name>.full.json`` for full runs) within
+  per-metric tolerances (:data:`TOLERANCES`); ``firebench regress`` (:mod:`scenarios.cli`)
+  and ``tests/scenarios/test_bundled_scenarios.py`` use them.
 
 The same scenario and seed on the same machine give the same metrics (every random stream is
 spawned from the seed; the simulation is deterministic), so the golden comparison is exact up
@@ -31,6 +33,7 @@ TOLERANCES: dict[str, float] = {
     "alarms_raised": 0,
     "detection.false_alarms_raised": 0,
     "detection.false_alarms_discarded": 0,
+    "detection.false_alarms_pending": 0,
     "detection.missed_fires": 0,
     "detection.true_alarms_confirmed": 0,
     "detection.time_to_first_alarm_s": 10.0,

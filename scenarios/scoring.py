@@ -10,6 +10,7 @@ Pure functions of the :class:`scenarios.mission.MissionLog` (and, for the grid, 
   matches a fire), ``time_to_confirm_s`` (to the first confirmation of such an alarm),
   ``final_error_m`` (largest error of the confirmed true alarms at the end),
   ``false_alarms_raised``, ``false_alarms_discarded``, ``false_alarms_confirmed``,
+  ``false_alarms_pending`` (still pending when the run ended),
   ``missed_fires`` (fires that burn at the end with no confirmed alarm matched to them).
 * **grid**: the final grid against the burning footprint (a cell is positive when it burns
   at all): the Brier score, the log loss, the area under the ROC curve (Mann-Whitney with
@@ -144,7 +145,8 @@ def score(log) -> dict[str, Any]:
             {
                 "id": f.id,
                 "position_m": [
-                    round(float(v), 3) for v in (c if c is not None else (*f.position_m, 0.0))
+                    round(float(v), 3)
+                    for v in (c if c is not None else (*log.ignitions.get(f.id, f.position_m), 0.0))
                 ],
                 "start_s": f.start_s,
                 "burning": c is not None,
@@ -203,6 +205,7 @@ def score(log) -> dict[str, Any]:
         "false_alarms_raised": len(false_alarms),
         "false_alarms_discarded": sum(a["status"] == "discarded" for a in false_alarms),
         "false_alarms_confirmed": sum(a["status"] == "confirmed" for a in false_alarms),
+        "false_alarms_pending": sum(a["status"] == "pending" for a in false_alarms),
         "missed_fires": len(missed),
         "missed_fire_ids": missed,
         "true_alarms_confirmed": len(confirmed),
@@ -256,6 +259,7 @@ _EXPECTABLE = {
             "false_alarms_raised",
             "false_alarms_discarded",
             "false_alarms_confirmed",
+            "false_alarms_pending",
             "missed_fires",
             "true_alarms_confirmed",
         )

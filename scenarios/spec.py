@@ -1,8 +1,9 @@
 """Scenario files: YAML validated into typed, frozen models before anything is built.
 
 A scenario file names the world, the fleet, the mission, the network, the fuser, the run's
-duration and seed, and the expected outcome as bounds on metrics (``README.md`` documents every
-field; :data:`scenarios.bundled` lists the bundled files). Loading is strict, as a test bench's
+duration and seed, the expected outcome of every run as bounds on metrics (``expect:``) and
+claims over seeds (``claims:``, :class:`ClaimSpec`). ``README.md`` documents every field;
+:func:`scenarios.runner.bundled` lists the bundled files. Loading is strict, as a test bench's
 input must be: an unknown key, a value of the wrong type, a number outside its range, a missing
 file or an inconsistent combination (a search area off the terrain, a fire outside the world)
 raises :class:`ScenarioError` naming the file, the field path (``fleet[1].sensors.ir.rate_hz``)
@@ -75,6 +76,9 @@ class FireSpec:
         diameter_m: initial diameter, metres.
         start_s: ignition time, seconds.
         spread: whether it spreads (cellular automaton, wind and slope).
+        fuel_search_m: how far a spreading fire may move to the nearest ground with fuel when
+            the seed's land cover puts water, bare soil, rock or road at ``position_m``,
+            metres (0: that is an error; :class:`scenes.FireConfig`).
     """
 
     id: str
@@ -82,6 +86,7 @@ class FireSpec:
     diameter_m: float = 2.0
     start_s: float = 0.0
     spread: bool = False
+    fuel_search_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -228,9 +233,22 @@ class DispatchSpec:
 class MissionSpec:
     """The search.
 
+    **Line spacing.** Search theory (B. O. Koopman, *Search and Screening*, OEG Report 56,
+    1946; the IAMSAR Manual, vol. II, on search planning) rates a parallel sweep by its
+    coverage factor ``C = W / S``: the sensor's sweep width ``W`` over the track spacing
+    ``S``. Here ``W`` is the UV sensor's swath on flat ground, ``2 h tan(a / 2)`` for the
+    smaller aperture ``a`` at ``h`` AGL (:func:`sweep_width_m`; 21.8 m for 40 deg at 30 m).
+    ``C < 1`` leaves strips that no line sees, and is an error. At ``C = 1`` a point midway
+    between two lines lies at the edge of both swaths, where the fuser's confidence taper
+    (eqs. 8-9) leaves a reading little weight, so a small fire there is seen in 2-3 readings
+    at the edge of one pass and raises its alarm only sometimes: ``paper_field_test`` missed
+    its fire in 1 of 20 seeds that way at ``C`` = 0.99. The bundled scenarios fly ``C`` ~ 2
+    (spacing about half the swath), so every point is seen from two lines, one of them
+    within a quarter swath of it.
+
     Attributes:
         search_area_m: (x_min, x_max, y_min, y_max) the searcher sweeps, world metres.
-        spacing_m: distance between sweep lines, metres.
+        spacing_m: distance between sweep lines, metres (at most the UV swath).
         altitude_agl_m: the searcher's height above the terrain, metres.
         speed_m_s: the searcher's ground speed, m/s.
         heading: ``x`` (east-west lines) or ``y``.
@@ -243,6 +261,20 @@ class MissionSpec:
     speed_m_s: float = 8.0
     heading: Literal["x", "y"] = "x"
     dispatch: DispatchSpec = field(default_factory=DispatchSpec)
+
+
+def sweep_width_m(altitude_agl_m: float, uv: UVSpec) -> float:
+    """The UV sensor's swath on flat ground at ``altitude_agl_m``: ``2 h tan(a / 2)``, metres.
+
+    ``a`` is the smaller of the two apertures (the line heading may be either axis); the
+    range limit shortens it when the slant range to the swath's edge exceeds ``max_range_m``.
+    """
+    half = math.radians(0.5 * min(uv.h_aperture_deg, uv.v_aperture_deg))
+    edge = altitude_agl_m * math.tan(half)
+    if altitude_agl_m >= uv.max_range_m:
+        return 0.0
+    reach = math.sqrt(uv.max_range_m**2 - altitude_agl_m**2)
+    return 2.0 * min(edge, reach)
 
 
 @dataclass(frozen=True)
@@ -309,6 +341,41 @@ class FuserSpec:
 
 
 @dataclass(frozen=True)
+class ClaimSpec:
+    """A claim over seeds: how often a per-run event happens (``firebench verify``).
+
+    A run *shows the event* when every metric named in ``when`` lies inside its bounds (the
+    same test as ``expect:``). Over the seeds, the event's rate is ``k / n`` with Wilson's
+    95 % score interval. A claim states exactly one of (``b`` in (0, 1)):
+
+    * ``at_least: b``: demonstrated when the interval's *lower* end is ``>= b``;
+    * ``at_most: b``: demonstrated when the interval's *upper* end is ``<= b``.
+
+    So a claim passes only when the seeds show it at 95 % confidence, never on a lucky
+    estimate: with ``n`` seeds and no exception the strongest ``at_least`` that can pass is
+    the Wilson lower end of ``n / n`` (0.8389 for 20 seeds, 0.8865 for 30: claim 0.83 or
+    0.88) and the strongest ``at_most`` the upper end of ``0 / n`` (0.1611, 0.1135: claim
+    0.17 or 0.12). A run that raised, or that did not measure a metric of the event (null),
+    counts against the claim whichever its sense (as not showing an ``at_least`` event and as
+    showing an ``at_most`` one).
+
+    A percentile is a rate: "the 80th percentile of ``final_error_m`` is at most 3 m" is
+    ``when: {detection.final_error_m: [null, 3]}, at_least: 0.8``.
+
+    Attributes:
+        name: what is claimed, in words (unique in the file).
+        when: the per-run event, metric bounds like ``expect:``.
+        at_least: the rate's demonstrated lower bound, in [0, 1].
+        at_most: the rate's demonstrated upper bound, in [0, 1].
+    """
+
+    name: str
+    when: dict[str, tuple[float | None, float | None]]
+    at_least: float | None = None
+    at_most: float | None = None
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole scenario file (module docstring).
 
@@ -323,7 +390,9 @@ class Scenario:
         mission: the search and the dispatch.
         network: the links.
         fuser: the fuser.
-        expect: metric bounds, ``"detection.final_error_m": [0, 3]`` (null for an open end).
+        expect: metric bounds, ``"detection.final_error_m": [0, 3]`` (null for an open end),
+            that every single run must meet (``firebench run`` exits 1 otherwise).
+        claims: rates over seeds (:class:`ClaimSpec`), checked by ``firebench verify``.
         source: the file it was loaded from (set by :func:`load_scenario`).
     """
 
@@ -337,6 +406,7 @@ class Scenario:
     network: NetworkSpec = field(default_factory=NetworkSpec)
     fuser: FuserSpec = field(default_factory=FuserSpec)
     expect: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+    claims: tuple[ClaimSpec, ...] = ()
     source: str | None = None
 
     def vehicle(self, role: str) -> VehicleSpec | None:
@@ -508,7 +578,8 @@ def validate(s: Scenario, where: _Where) -> None:
         if f.id in ids:
             raise fw.at("id").error(f"duplicate id {f.id!r}")
         ids.add(f.id)
-        inside(fw.at("position_m"), f.position_m, 5.0)
+        _positive(fw.at("fuel_search_m"), f.fuel_search_m, allow_zero=True)
+        inside(fw.at("position_m"), f.position_m, 5.0 + f.fuel_search_m)  # wherever it moves
         _positive(fw.at("diameter_m"), f.diameter_m)
         _positive(fw.at("start_s"), f.start_s, allow_zero=True)
     from scenes import DistractorKind
@@ -614,6 +685,14 @@ def validate(s: Scenario, where: _Where) -> None:
         )
     for name in ("spacing_m", "altitude_agl_m", "speed_m_s"):
         _positive(mw.at(name), getattr(m, name))
+    searcher_uv = next(v.sensors.uv for v in s.fleet if v.role == "searcher")
+    swath = sweep_width_m(m.altitude_agl_m, searcher_uv)
+    if m.spacing_m > swath + 1e-9:
+        raise mw.at("spacing_m").error(
+            f"{m.spacing_m} m between lines leaves strips the UV sensor never sees: its swath "
+            f"at {m.altitude_agl_m} m AGL is {swath:.1f} m (coverage factor "
+            f"{swath / m.spacing_m:.2f} < 1; see MissionSpec)"
+        )
     d = m.dispatch
     dw = mw.at("dispatch")
     for name in (
@@ -677,6 +756,31 @@ def validate(s: Scenario, where: _Where) -> None:
             )
         if lo is not None and hi is not None and lo > hi:
             raise ew.at(key).error(f"lower bound {lo} above upper bound {hi}")
+    names: set[str] = set()
+    for i, c in enumerate(s.claims):
+        cw = where.at("claims").at(i)
+        if not c.name.strip():
+            raise cw.at("name").error("need a non-empty name")
+        if c.name in names:
+            raise cw.at("name").error(f"{c.name!r} is claimed twice")
+        names.add(c.name)
+        if not c.when:
+            raise cw.at("when").error("need at least one metric bound (the per-run event)")
+        for key, (lo, hi) in c.when.items():
+            if not expectable(key):
+                raise cw.at("when").at(key).error("not a numeric metric of metrics.json")
+            if lo is None and hi is None:
+                raise cw.at("when").at(key).error("both bounds null: every run would show it")
+            if lo is not None and hi is not None and lo > hi:
+                raise cw.at("when").at(key).error(f"lower bound {lo} above upper bound {hi}")
+        if (c.at_least is None) == (c.at_most is None):
+            raise cw.error("need exactly one of at_least and at_most (the rate's bound)")
+        bound, key = (c.at_least, "at_least") if c.at_most is None else (c.at_most, "at_most")
+        if not 0.0 < bound < 1.0:
+            raise cw.at(key).error(
+                f"{bound} is not a rate in (0, 1) (a Wilson interval never reaches 0 or 1, "
+                "so such a claim could never pass, or never fail)"
+            )
 
 
 def resolve(s: Scenario, path: str) -> Path:

@@ -12,7 +12,9 @@ duration_s: 700
 world:
   terrain: {source: fractal, size_m: 400, resolution_m: 2, relief_m: 8, roughness: 0.3}
   fires:
-    - {id: grass, position_m: [190, 200], diameter_m: 3.0, spread: true}
+    # the seed's land cover may put water or bare soil at (190, 200) (4 of seeds 0-19): the
+    # ignition then moves to the nearest ground with fuel, at most 30 m away
+    - {id: grass, position_m: [190, 200], diameter_m: 3.0, spread: true, fuel_search_m: 30}
   wind_m_s: [4.0, 0.5]
 fleet:
   - name: marvin
@@ -29,7 +31,7 @@ fleet:
       ir: {rate_hz: 1.0, width_px: 320, height_px: 240, hfov_deg: 45, supersample: 2}
 mission:
   search_area_m: [140, 260, 140, 260]
-  spacing_m: 20
+  spacing_m: 10
   altitude_agl_m: 30
   speed_m_s: 8
   dispatch: {orbit_radius_m: 30, orbit_altitude_m: 60, orbit_speed_m_s: 5, turns: 2}
@@ -42,5 +44,21 @@ expect:
   detection.missed_fires: [0, 0]
   detection.final_error_m: [0, 6]
   grid.auroc: [0.8, null]
+claims:
+  - name: the fire is confirmed
+    when: {detection.missed_fires: [0, 0]}
+    at_least: 0.8
+  - name: the fire is localised within 6 m
+    when: {detection.final_error_m: [null, 6]}
+    at_least: 0.8
+  - name: a false alarm is confirmed
+    when: {detection.false_alarms_confirmed: [1, null]}
+    at_most: 0.2
+  - name: the confirmed alarms' covariance is consistent (NEES within the chi2(2) 99 % point)
+    when: {consistency.nees_mean: [null, 9.21]}
+    at_least: 0.8
+  - name: the final grid ranks burning cells above the rest (AUROC >= 0.8)
+    when: {grid.auroc: [0.8, null]}
+    at_least: 0.8
 quick:
-  mission: {search_area_m: [160, 240, 170, 230], spacing_m: 20}
+  mission: {search_area_m: [160, 240, 170, 230], spacing_m: 10}

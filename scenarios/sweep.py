@@ -162,6 +162,57 @@ def one_run(path: str, quick: bool, seed: int, overrides: dict[str, Any]) -> dic
     return metrics
 
 
+def run_tasks(
+    tasks: Sequence[tuple],
+    run_fn: Callable[..., Any],
+    *,
+    scheduler: str | None = None,
+    workers: int = 2,
+    retries: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[tuple[bool, Any]]:
+    """``run_fn(*task)`` for every task on Dask; ``(True, result)`` or ``(False, error)`` each.
+
+    A local cluster of ``workers`` single-threaded worker *processes* (each its own OpenGL
+    context) unless ``scheduler`` names an existing one; its dashboard takes a free port, so
+    two campaigns on one machine do not collide. A task that raises is retried
+    ``retries`` times by Dask; one that still fails comes back as ``(False, "Type: message")``,
+    in the order of ``tasks``, never dropped.
+    """
+    from distributed import Client, LocalCluster, as_completed
+
+    if workers < 1:
+        raise ScenarioError(f"--workers: need at least 1, got {workers}")
+    if retries < 0:
+        raise ScenarioError(f"--retries: need 0 or more, got {retries}")
+    cluster = None
+    client = None
+    out: list[tuple[bool, Any] | None] = [None] * len(tasks)
+    try:
+        if scheduler is None:
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
+            )
+        client = Client(scheduler or cluster)
+        futures = {
+            client.submit(run_fn, *task, retries=retries, pure=False): i
+            for i, task in enumerate(tasks)
+        }
+        for done, fut in enumerate(as_completed(list(futures)), start=1):
+            try:
+                out[futures[fut]] = (True, fut.result())
+            except Exception as exc:  # reported, never dropped
+                out[futures[fut]] = (False, f"{type(exc).__name__}: {exc}")
+            if progress is not None:
+                progress(done, len(futures))
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    return [o if o is not None else (False, "not run") for o in out]
+
+
 def _value(metrics: dict, path: str) -> Any:
     from scenarios.scoring import metric
 
@@ -185,8 +236,6 @@ def run_sweep(
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
     """Run the campaign on Dask and aggregate it (module docstring)."""
-    from distributed import Client, LocalCluster, as_completed
-
     from scenarios.runner import find_scenario, prepare
     from scenarios.spec import with_overrides
 
@@ -197,46 +246,23 @@ def run_sweep(
     for combo in combos:  # fail now, naming the field, not in a worker
         if combo:
             with_overrides(base, combo)
-    if workers < 1:
-        raise ScenarioError(f"--workers: need at least 1, got {workers}")
-    if retries < 0:
-        raise ScenarioError(f"--retries: need 0 or more, got {retries}")
-    cluster = None
-    client = None
+    tasks = [(ci, int(seed)) for ci in range(len(combos)) for seed in seeds]
     runs: list[dict[str, Any]] = []
-    try:
-        if scheduler is None:
-            cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-            )
-        client = Client(scheduler or cluster)
-        futures = {}
-        for ci, combo in enumerate(combos):
-            for seed in seeds:
-                fut = client.submit(
-                    run_fn, path, quick, int(seed), combo, retries=retries, pure=False
-                )
-                futures[fut] = (ci, int(seed))
-        done = 0
-        for fut in as_completed(list(futures)):
-            ci, seed = futures[fut]
-            row: dict[str, Any] = {"combo": ci, "params": combos[ci], "seed": seed}
-            try:
-                metrics = fut.result()
-                row["ok"] = True
-                row["metrics"] = {m: _value(metrics, m) for m in SWEEP_METRICS}
-            except Exception as exc:  # reported, never dropped
-                row["ok"] = False
-                row["error"] = f"{type(exc).__name__}: {exc}"
-            runs.append(row)
-            done += 1
-            if progress is not None:
-                progress(done, len(futures))
-    finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+    outcomes = run_tasks(
+        [(path, quick, seed, combos[ci]) for ci, seed in tasks],
+        run_fn,
+        scheduler=scheduler,
+        workers=workers,
+        retries=retries,
+        progress=progress,
+    )
+    for (ci, seed), (ok, value) in zip(tasks, outcomes, strict=True):
+        row: dict[str, Any] = {"combo": ci, "params": combos[ci], "seed": seed, "ok": ok}
+        if ok:
+            row["metrics"] = {m: _value(value, m) for m in SWEEP_METRICS}
+        else:
+            row["error"] = value
+        runs.append(row)
     runs.sort(key=lambda r: (r["combo"], r["seed"]))
     table = []
     for ci, combo in enumerate(combos):

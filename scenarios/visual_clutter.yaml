@@ -35,7 +35,7 @@ fleet:
       visual: {rate_hz: 5.0, width_px: 320, height_px: 240, hfov_deg: 45}
 mission:
   search_area_m: [140, 260, 140, 260]
-  spacing_m: 20
+  spacing_m: 10
   altitude_agl_m: 30
   speed_m_s: 8
   # a lower orbit than the default (42 deg of depression, not 63): the colour rule and the
@@ -46,5 +46,18 @@ expect:
   detection.missed_fires: [0, 0]
   detection.false_alarms_confirmed: [0, 0]
   detection.final_error_m: [0, 4]
+claims:
+  - name: the fire is confirmed
+    when: {detection.missed_fires: [0, 0]}
+    at_least: 0.8
+  - name: the fire is localised within 4 m
+    when: {detection.final_error_m: [null, 4]}
+    at_least: 0.8
+  - name: a false alarm is confirmed
+    when: {detection.false_alarms_confirmed: [1, null]}
+    at_most: 0.2
+  - name: the confirmed alarms' covariance is consistent (NEES within the chi2(2) 99 % point)
+    when: {consistency.nees_mean: [null, 9.21]}
+    at_least: 0.8
 quick:
-  mission: {search_area_m: [160, 240, 170, 230], spacing_m: 20}
+  mission: {search_area_m: [160, 240, 170, 230], spacing_m: 10}

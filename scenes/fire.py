@@ -99,6 +99,11 @@ class FireConfig:
         absorption_per_m: flame absorption coefficient for the emissivity, 1/m.
         max_tongues: flame tongues in the pool (the geometry budget of this fire).
         smoke_puffs: smoke puffs in the pool (0: no smoke).
+        fuel_search_m: for a spreading fire whose centre lies on ground without fuel (water,
+            bare soil, rock, road), how far :func:`scenes.build_world` may move the ignition
+            to the nearest cell with fuel, metres (0: such a fire is an error). A seeded land
+            cover moves water and bare soil from seed to seed, while an ignition needs fuel;
+            the world's ground truth carries the position actually used.
     """
 
     fire_id: str
@@ -112,6 +117,7 @@ class FireConfig:
     absorption_per_m: float = 0.8
     max_tongues: int = 10
     smoke_puffs: int = 6
+    fuel_search_m: float = 0.0
 
     def __post_init__(self) -> None:
         fid = self.fire_id
@@ -140,6 +146,10 @@ class FireConfig:
             raise FireError(f"fire {fid!r}: tip_temperature_k exceeds base_temperature_k")
         if self.max_tongues < 1 or self.smoke_puffs < 0:
             raise FireError(f"fire {fid!r}: max_tongues must be >= 1 and smoke_puffs >= 0")
+        if not (math.isfinite(self.fuel_search_m) and self.fuel_search_m >= 0.0):
+            raise FireError(
+                f"fire {fid!r}.fuel_search_m: must be finite and >= 0, got {self.fuel_search_m!r}"
+            )
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ navigation estimates (:meth:`World.sensor_pose_estimate`), never these.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -953,6 +954,32 @@ def _place_clutter(
     return names
 
 
+def _nearest_fuel(
+    land_cover: LandCover, fuel: np.ndarray, xy_m: tuple[float, float], radius_m: float
+) -> tuple[float, float] | None:
+    """Centre of the cell with fuel nearest ``xy_m`` within ``radius_m`` (None: there is none)."""
+    if radius_m <= 0.0:
+        return None
+    res = land_cover.resolution_m
+    x0, y0 = land_cover.origin_m
+    ny, nx = land_cover.shape
+    xy = np.asarray(xy_m, float)
+    c0, c1 = (math.floor((xy[0] - radius_m - x0) / res), math.floor((xy[0] + radius_m - x0) / res))
+    r0, r1 = (math.floor((xy[1] - radius_m - y0) / res), math.floor((xy[1] + radius_m - y0) / res))
+    c0, r0, c1, r1 = max(c0, 0), max(r0, 0), min(c1, nx - 1), min(r1, ny - 1)
+    if c0 > c1 or r0 > r1:
+        return None
+    rows, cols = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
+    cx = x0 + (cols + 0.5) * res
+    cy = y0 + (rows + 0.5) * res
+    d2 = (cx - xy[0]) ** 2 + (cy - xy[1]) ** 2
+    ok = (fuel[land_cover.classes[r0 : r1 + 1, c0 : c1 + 1]] > 0.0) & (d2 <= radius_m**2)
+    if not ok.any():
+        return None
+    k = int(np.argmin(np.where(ok, d2, np.inf)))  # first in row-major order on a tie
+    return (float(cx.flat[k]), float(cy.flat[k]))
+
+
 def build_world(config: WorldConfig, rng: np.random.Generator) -> World:
     """Validate ``config`` and build the world (seeded: same config and seed, same world).
 
@@ -968,13 +995,21 @@ def build_world(config: WorldConfig, rng: np.random.Generator) -> World:
     else:
         terrain, land_cover = config.terrain, config.land_cover
     fuel = np.array([SURFACES[c].fuel_spread_factor for c in LandCoverClass])  # class -> fuel
+    placed_fires = []
     for i, f_cfg in enumerate(config.fires):  # before any geometry: a clear error, nothing built
         c = LandCoverClass(int(land_cover.class_at(np.asarray(f_cfg.centre_xy_m, float))))
         if f_cfg.spread and fuel[c] <= 0.0:
-            raise WorldError(
-                f"world.fires[{i}] ({f_cfg.fire_id!r}): a spreading fire at "
-                f"{tuple(f_cfg.centre_xy_m)} lies on {c.name.lower()}, which does not burn"
-            )
+            moved = _nearest_fuel(land_cover, fuel, f_cfg.centre_xy_m, f_cfg.fuel_search_m)
+            if moved is None:
+                raise WorldError(
+                    f"world.fires[{i}] ({f_cfg.fire_id!r}): a spreading fire at "
+                    f"{tuple(f_cfg.centre_xy_m)} lies on {c.name.lower()}, which does not burn, "
+                    f"and no cell with fuel lies within its fuel_search_m "
+                    f"({f_cfg.fuel_search_m:g} m)"
+                )
+            f_cfg = dataclasses.replace(f_cfg, centre_xy_m=moved)
+        placed_fires.append(f_cfg)
+    config = dataclasses.replace(config, fires=tuple(placed_fires))
     spec = mujoco.MjSpec()
     spec.modelname = "firebench_world"
     spec.option.timestep = config.timestep_s

@@ -1,6 +1,8 @@
 """Every bundled scenario end to end in quick mode: render, sense, segment, fuse, score.
 
-Each run must meet the scenario's own expected bounds; the paper's experiment is also run
+Each run must meet the scenario's own expected bounds and match its golden metrics
+(``scenarios/golden/<name>.json``) within :data:`scenarios.runner.TOLERANCES`, as
+``firebench regress`` does, so a drifting metric fails CI; the paper's experiment is also run
 twice to show that the same scenario and seed give the same metrics.
 """
 
@@ -9,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from scenarios.runner import bundled, prepare, run_scenario
+from scenarios.runner import bundled, compare, golden_path, prepare, run_scenario
 from scenarios.scoring import MACHINE_DEPENDENT
 
 
@@ -23,6 +25,9 @@ def test_bundled_scenario_meets_its_expected_bounds(name, gl_backend, tmp_path):
     for f in ("report.html", "flight_paths.png", "grid_00.png"):
         assert (tmp_path / f).stat().st_size > 0
     assert metrics["sim_time_s"] > 0
+    golden = json.loads(golden_path(name).read_text())
+    drifted = [row for row in compare(golden, metrics) if not row["ok"]]
+    assert drifted == [], f"{name}: metrics off their goldens (firebench regress): {drifted}"
 
 
 def test_same_seed_same_metrics_and_the_dataset_export(gl_backend, tmp_path):

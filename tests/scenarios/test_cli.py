@@ -50,7 +50,13 @@ def test_bench_scenes_reports_the_issue_figures(tmp_path, capsys, gl_backend):
     args = ["bench", "scenes", "--repeats", "1", "--step-seconds", "0.5", "--json", str(path)]
     assert main(args) == 0
     data = json.loads(path.read_text())
-    for key in ("compile_s", "render_fps_320x240", "render_fps_640x480", "step_rate_hz"):
+    for key in (
+        "compile_s",
+        "render_fps_320x240",
+        "render_fps_640x480",
+        "step_rate_hz",
+        "footprint_raster_ms_400",
+    ):
         assert data[key] > 0
     assert data["fires"] == 10 and data["distractors"] == 50
     assert data["marker_error_px_mean"] <= 0.5  # the camera calibration bar (not a timing)
@@ -58,6 +64,7 @@ def test_bench_scenes_reports_the_issue_figures(tmp_path, capsys, gl_backend):
         "compile_s<=5",
         "render_fps_640x480>=10",
         "marker_error_px_mean<=0.5",
+        "footprint_raster_ms_400<=50",
     }
     assert json.loads(capsys.readouterr().out) == data
 

@@ -97,3 +97,26 @@ def test_grid_fuser_leaves_cells_behind_a_ridge_alone():
         assert results[occlusion][before].max() < prior  # seen, no fire
     assert np.allclose(results[True][behind], prior)  # hidden: untouched
     assert results[False][behind].max() < prior  # treated as seen
+
+
+def test_visual_warm_up_frames_are_exactly_the_empty_ones():
+    """The mission skips the first ``visual_warm_up_frames`` masks after a reset: those, and
+    only those, are the frames before the flicker window is full."""
+    from scenarios.plugins import ThresholdSegmenter
+
+    rng = np.random.default_rng(0)
+    seg = ThresholdSegmenter(flicker_frames=6)
+    assert seg.visual_warm_up_frames == 5
+    yy, xx = np.mgrid[0:48, 0:64]
+    disc = (yy - 24) ** 2 + (xx - 32) ** 2 <= 64
+    for _ in range(2):  # and again after a reset
+        seg.reset()
+        found = []
+        for k in range(12):
+            img = np.full((48, 64, 3), (70, 90, 50), np.uint8)
+            img[disc] = (250, 200, 90) if k % 2 == 0 else (215, 120, 40)  # a flickering flame
+            img[disc & (rng.random((48, 64)) < 0.3)] = (255, 230, 150)
+            found.append(bool(seg.segment_visual(img).any()))
+        assert found == [False] * 5 + [True] * 7
+    still = seg.segment_still(img)
+    assert still[24, 32] and not still[0, 0]  # the colour rule alone, no history needed

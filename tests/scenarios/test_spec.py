@@ -134,9 +134,28 @@ def test_missing_and_malformed_files(tmp_path):
 
 def test_overrides_by_dotted_path_are_revalidated():
     s = scenario_from_dict(_base(), source="x.yaml")
-    t = with_overrides(s, {"mission.spacing_m": 30.0, "fleet.0.navigation_scale": 2.0})
-    assert t.mission.spacing_m == 30.0 and t.fleet[0].navigation_scale == 2.0
+    t = with_overrides(s, {"mission.spacing_m": 15.0, "fleet.0.navigation_scale": 2.0})
+    assert t.mission.spacing_m == 15.0 and t.fleet[0].navigation_scale == 2.0
     with pytest.raises(ScenarioError, match="no field 'spacing'"):
         with_overrides(s, {"mission.spacing": 1.0})
     with pytest.raises(ScenarioError, match=r"mission\.spacing_m: must be > 0"):
         with_overrides(s, {"mission.spacing_m": -1.0})
+
+
+def test_line_spacing_may_not_exceed_the_uv_swath():
+    import math
+
+    from scenarios.spec import UVSpec, sweep_width_m
+
+    uv = UVSpec()  # 40 x 40 deg, 60 m range
+    assert sweep_width_m(30.0, uv) == pytest.approx(60.0 * math.tan(math.radians(20.0)))
+    narrow = UVSpec(h_aperture_deg=40.0, v_aperture_deg=20.0)
+    assert sweep_width_m(30.0, narrow) == pytest.approx(60.0 * math.tan(math.radians(10.0)))
+    assert sweep_width_m(59.0, uv) == pytest.approx(2.0 * math.sqrt(60.0**2 - 59.0**2))
+    assert sweep_width_m(60.0, uv) == 0.0
+    s = load_scenario(find_scenario("paper_field_test"))
+    with pytest.raises(
+        ScenarioError, match=r"mission\.spacing_m: 22.0 m .* swath at 30\.0 m AGL is 21\.8 m"
+    ):
+        with_overrides(s, {"mission.spacing_m": 22})
+    assert with_overrides(s, {"mission.spacing_m": 21.8}).mission.spacing_m == 21.8

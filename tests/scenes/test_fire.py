@@ -18,6 +18,7 @@ from scenes import (
     Terrain,
     VehicleConfig,
     WorldConfig,
+    WorldError,
     build_world,
 )
 from scenes.fire import (
@@ -338,3 +339,36 @@ def test_static_fire_truth_area_and_centre_match_its_footprint(d):
     assert truth.area_m2 == pytest.approx(footprint_area, rel=0.1)
     assert truth.area_m2 == pytest.approx(math.pi * d * d / 4.0, rel=0.1)
     np.testing.assert_allclose(truth.centre_m[:2], fire.centre_xy_m, atol=0.25)
+
+
+# ------------------------------------------------------------------- ignition needs fuel
+
+
+def _pond_world(fuel_search_m):
+    """A spreading fire at the centre of a 10 m x 6 m pond on an otherwise grass field."""
+    classes = np.zeros((_N, _N), np.uint8)  # 2 m cells over the 82 m field
+    classes[17:20, 18:23] = 6  # water: x 36-46 m, y 34-40 m
+    config = WorldConfig(
+        terrain=Terrain(np.zeros((_N, _N)), 2.0),
+        land_cover=LandCover(classes, 2.0),
+        fires=(FireConfig("f", (41.0, 37.0), 1.0, spread=True, fuel_search_m=fuel_search_m),),
+        clutter=_NO_CLUTTER,
+        texture_texels_per_m=1.0,
+        offscreen_px=_PX,
+    )
+    return build_world(config, np.random.default_rng(0))
+
+
+def test_a_spreading_fire_on_water_moves_to_the_nearest_fuel_or_is_an_error():
+    with pytest.raises(WorldError, match=r"fires\[0\] \('f'\).*water.*fuel_search_m \(0 m\)"):
+        _pond_world(0.0)
+    with pytest.raises(WorldError, match=r"within its fuel_search_m \(2 m\)"):
+        _pond_world(2.0)  # the shore is 3 m away, the nearest grass cell's centre 4 m
+    world = _pond_world(10.0)
+    # the nearest grass cell centres lie 4 m south (41, 33) and 4 m north (41, 41); the first
+    # in row-major order (south) is taken
+    (fire,) = world.config.fires
+    assert fire.centre_xy_m == (41.0, 33.0)
+    assert world.land_cover.class_at(np.array(fire.centre_xy_m)) == 0
+    with pytest.raises(FireError, match=r"fuel_search_m: must be finite and >= 0"):
+        FireConfig("f", (0.0, 0.0), 1.0, fuel_search_m=-1.0)

@@ -1,7 +1,6 @@
 """Fire dynamics: flicker spectrum and moments, spread rates and determinism, footprints."""
 
 import math
-import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -395,16 +394,6 @@ def test_rasterise_exact_values():
     empty = np.zeros((0, 2), np.int64)
     assert not rasterise_footprint(empty, (0, 0), 1.0, (0, 0), 1.0, (3, 3)).any()
     assert not rasterise_footprint(mask, (0, 0), 1.0, (50, 50), 1.0, (3, 3)).any()
-
-
-def test_rasterise_400_by_400_is_fast():
-    mask = _random_blob((400, 400), 2)  # bounding box = the whole grid: the worst case
-    best = math.inf
-    for _ in range(5):
-        start = time.perf_counter()
-        rasterise_footprint(mask, (0.0, 0.0), 1.0, (0.37, -0.21), 1.0, (400, 400))
-        best = min(best, time.perf_counter() - start)
-    assert best < 0.05, best
 
 
 def test_rasterise_rejects_bad_inputs():

@@ -1,7 +1,6 @@
 """Clutter meshes: closed low-poly solids of the requested sizes, placed exactly by MuJoCo."""
 
 import math
-import time
 
 import mujoco
 import numpy as np
@@ -416,7 +415,9 @@ def test_library_is_deterministic_per_seed():
     assert not np.array_equal(crowns(1)[0], crowns(2)[0])
 
 
-def test_world_sized_spec_compiles_well_under_two_seconds():
+def test_world_sized_spec_compiles():
+    """500 plants, 5 buildings, 3 vehicles on a 201 x 201 heightfield compile into the
+    expected geoms; the compile time is a benchmark figure (``firebench bench scenes``)."""
     rng = np.random.default_rng(0)
     spec = mujoco.MjSpec()
     add_heightfield(spec, Terrain(np.zeros((201, 201)), 2.0, (-201.0, -201.0)))
@@ -435,9 +436,5 @@ def test_world_sized_spec_compiles_well_under_two_seconds():
         )
     for i in range(3):
         lib.instance(spec.worldbody, "vehicle", i, [10.0 * i, -30.0, 0.0], 1.0, f"v{i}_")
-    t0 = time.perf_counter()
     model = spec.compile()
-    elapsed = time.perf_counter() - t0
-    print(f"compile: {elapsed:.3f} s for {model.ngeom} geoms, {model.nmesh} meshes")
     assert model.ngeom == 1 + 500 * 2 - sum(1 for i in range(500) if i % 3 == 2) + 5 * 2 + 3 * 3
-    assert elapsed < 2.0

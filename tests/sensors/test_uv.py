@@ -4,7 +4,6 @@ objects, terrain and smoke, convergence with the ray count, UV distractors) and 
 
 import itertools
 import math
-import time
 
 import mujoco
 import numpy as np
@@ -647,10 +646,10 @@ def test_readings_are_deterministic_per_seed(nadir_world):
     assert a.read(world).irradiance_w_m2 == ra[0].irradiance_w_m2
 
 
-def test_reading_speed_small_world():
-    """2 000 rays in a small world with terrain, a fire, a pond, an arc and a house: the bar
-    is 5 ms (measured ~2.7 ms of CPU on the 2-core development machine); asserted at 15 ms
-    so that a loaded CI runner does not fail it."""
+def test_a_reading_among_every_kind_of_source():
+    """2 000 rays in a small world with terrain, a fire, a pond, an arc and a house: the
+    reading is finite and positive, and repeats exactly (the ray cast has no noise). Its
+    speed is a benchmark figure (``firebench bench sensors``: ``uv_ms``, bar 5 ms)."""
     world = _world(
         [FireConfig("f", _CENTRE, 1.5)],
         [
@@ -661,10 +660,6 @@ def test_reading_speed_small_world():
     )
     _place_site(world, [40.5, 41.0, 35.0])
     det = UVDetector(UVDetectorModel(n_rays=2000), np.random.default_rng(0))
-    assert det.read(world).irradiance_w_m2 > 0.0
-    times = []
-    for _ in range(30):
-        t0 = time.process_time()
-        det.read(world)
-        times.append(time.process_time() - t0)
-    assert float(np.median(times)) < 0.015
+    first = det.read(world).irradiance_w_m2
+    assert np.isfinite(first) and first > 0.0
+    assert det.read(world).irradiance_w_m2 == first

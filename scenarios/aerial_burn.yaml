@@ -1,0 +1,55 @@
+# Prescribed pile burns and a spreading surface fire seen from a drone 60 m above them, on a
+# 30 m orbit (63 deg of depression, 67 m slant range; its wide visual camera sees from there
+# to near nadir and the other fires 50-90 m away): the view of public UAV fire sets. Two
+# static piles, a 2.5 m hand pile and a 4 m machine pile (pile shapes as in Hardy, USDA Forest
+# Service PNW-GTR-364, 1996; hand piles are commonly 2-3 m across, machine piles larger), and
+# a surface fire spreading in a 3 m/s wind; the confirmer carries the visual (640 x 480,
+# 60 deg) and IR (320 x 240, 45 deg) cameras and serves the nearest alarm first.
+name: aerial_burn
+description: >
+  Pile burns and a spreading surface fire under a drone. A 2.5 m and a 4 m pile and a 3 m
+  surface fire spreading downwind on seeded terrain; the UV searcher raises the alarms and
+  the confirmer orbits each 60 m above it with visual and IR cameras. Expected: fires
+  confirmed, no false alarm confirmed.
+seed: 0
+duration_s: 900
+world:
+  terrain: {source: fractal, size_m: 400, resolution_m: 2, relief_m: 8, roughness: 0.3}
+  fires:
+    - {id: hand_pile, position_m: [170, 180], diameter_m: 2.5}
+    - {id: machine_pile, position_m: [235, 175], diameter_m: 4.0}
+    - {id: surface, position_m: [225, 225], diameter_m: 3.0, spread: true, fuel_search_m: 20}
+  wind_m_s: [3.0, 0.0]
+fleet:
+  - name: marvin
+    kind: marvin
+    role: searcher
+    start_m: [140, 140, 10]
+    sensors:
+      uv: {rate_hz: 1.0}
+  - name: heliv
+    kind: heliv
+    role: confirmer
+    start_m: [130, 130, 10]
+    sensors:
+      visual: {rate_hz: 5.0, width_px: 640, height_px: 480, hfov_deg: 60}
+      ir: {rate_hz: 1.0, width_px: 320, height_px: 240, hfov_deg: 45, supersample: 2}
+mission:
+  search_area_m: [150, 250, 160, 250]
+  spacing_m: 10
+  altitude_agl_m: 30
+  speed_m_s: 8
+  dispatch: {policy: nearest, orbit_radius_m: 30, orbit_altitude_m: 60, orbit_speed_m_s: 6, turns: 0.4, monitor: false}
+fuser: {resolution_m: 1.0, prior: 0.01, alarm_period_s: 5.0}
+expect:
+  detection.missed_fires: [0, 0]
+  detection.false_alarms_confirmed: [0, 0]
+claims:
+  - name: every fire is confirmed
+    when: {detection.missed_fires: [0, 0]}
+    at_least: 0.8
+  - name: a false alarm is confirmed
+    when: {detection.false_alarms_confirmed: [1, null]}
+    at_most: 0.2
+quick:
+  mission: {search_area_m: [160, 245, 170, 240]}
