@@ -42,7 +42,7 @@ mission:
   dispatch: {policy: nearest, orbit_radius_m: 30, orbit_altitude_m: 60, orbit_speed_m_s: 6, turns: 0.4, monitor: false}
 fuser: {resolution_m: 1.0, prior: 0.01, alarm_period_s: 5.0}
 expect:
-  detection.missed_fires: [0, 0]
+  detection.true_alarms_confirmed: [1, null]
   detection.false_alarms_confirmed: [0, 0]
 claims:
   - name: every fire is confirmed

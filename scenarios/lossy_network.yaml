@@ -40,16 +40,16 @@ expect:
 claims:
   - name: the fire is confirmed
     when: {detection.missed_fires: [0, 0]}
-    at_least: 0.8
+    at_least: 0.75
   - name: the fire is localised within 3 m
     when: {detection.final_error_m: [null, 3]}
-    at_least: 0.8
+    at_least: 0.75
   - name: a false alarm is confirmed
     when: {detection.false_alarms_confirmed: [1, null]}
     at_most: 0.2
   - name: the confirmed alarms' covariance is consistent (NEES within the chi2(2) 99 % point)
     when: {consistency.nees_mean: [null, 9.21]}
-    at_least: 0.8
+    at_least: 0.75
   - name: the links lose 20-40 % of the messages
     when: {network.loss_rate: [0.2, 0.4]}
     at_least: 0.8

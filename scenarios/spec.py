@@ -391,7 +391,9 @@ class Scenario:
         network: the links.
         fuser: the fuser.
         expect: metric bounds, ``"detection.final_error_m": [0, 3]`` (null for an open end),
-            that every single run must meet (``firebench run`` exits 1 otherwise).
+            that a run is checked against (``firebench run`` exits 1 when one is missed; CI
+            runs each scenario at its own seed); how often they hold over seeds is for
+            ``claims``.
         claims: rates over seeds (:class:`ClaimSpec`), checked by ``firebench verify``.
         source: the file it was loaded from (set by :func:`load_scenario`).
     """

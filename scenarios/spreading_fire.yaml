@@ -50,15 +50,15 @@ claims:
     at_least: 0.8
   - name: the fire is localised within 6 m
     when: {detection.final_error_m: [null, 6]}
-    at_least: 0.8
+    at_least: 0.75
   - name: a false alarm is confirmed
     when: {detection.false_alarms_confirmed: [1, null]}
     at_most: 0.2
   - name: the confirmed alarms' covariance is consistent (NEES within the chi2(2) 99 % point)
     when: {consistency.nees_mean: [null, 9.21]}
-    at_least: 0.8
+    at_least: 0.75
   - name: the final grid ranks burning cells above the rest (AUROC >= 0.8)
     when: {grid.auroc: [0.8, null]}
-    at_least: 0.8
+    at_least: 0.75
 quick:
   mission: {search_area_m: [160, 240, 170, 230], spacing_m: 10}

@@ -45,6 +45,7 @@ RUN_METRICS = (
     "detection.false_alarms_raised",
     "detection.false_alarms_confirmed",
     "detection.false_alarms_pending",
+    "detection.true_alarms_confirmed",
     "grid.auroc",
     "consistency.nees_mean",
 )
