@@ -611,7 +611,7 @@ def table_rows(result: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any]]:
             continue
         names = IR_METRICS if kind == "ir" else VISUAL_METRICS
         r, y, g = result[kind]["real"], result[kind]["synthetic"], result[kind]["gap"]
-        for k in (*names, "frames", "clips"):
+        for k in (*names, "frames", "fire_frames", "clips"):
             rows.append((kind, k, r.get(k), y.get(k), g.get(k)))
     return rows
 
