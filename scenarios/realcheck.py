@@ -46,10 +46,11 @@ per clip, with bootstrap 95 % intervals over clips. It measures the gap; it does
 The bootstrap resamples units with replacement: clips (their frames are correlated; a
 synthetic view is one unit) or single images, 1000 times, seeded (``--seed``).
 
-**Outputs** (``--out DIR``): ``realcheck.json`` = ``{"visual": {"real": {...}, "synthetic":
-{...}, "gap": {...}}, "visual_still": {...}, "ir": {...}}``, each side with the metrics, ``frames``,
-``fire_frames``, ``clips`` (units), ``rate_hz`` (the rate the clips were resampled to),
-``ci95`` and ``per_clip``; ``realcheck.html``, a self-contained page with the table and overlays from both
+**Outputs** (``--out DIR``): ``realcheck.json`` = ``{"visual": {"real": {...},
+"synthetic": {...}, "gap": {...}}, "visual_still": {...}, "ir": {...}}``, each side with the
+metrics, ``frames``, ``fire_frames``, ``clips`` (units), ``rate_hz`` (the rate the clips were
+resampled to), ``ci95`` (None with fewer than 2 units: a quick run's single view) and
+``per_clip``; ``realcheck.html``, a self-contained page with the table and overlays from both
 sides (green: segmented, red: the labelled outline); and, with ``--scenario``, the synthetic
 run in ``DIR/synthetic/``.
 """
