@@ -204,7 +204,10 @@ def _html(r: dict[str, Any]) -> str:
         lo, hi = c["ci95"]
         verdict = "pass" if c["passed"] else "FAIL"
         colour = "#1a7f37" if c["passed"] else "#cf222e"
-        event = ", ".join(f"{k} in [{b[0]}, {b[1]}]" for k, b in c["when"].items())
+        event = ", ".join(
+            f"{k} in [{'null' if b[0] is None else b[0]}, {'null' if b[1] is None else b[1]}]"
+            for k, b in c["when"].items()
+        )
         against = c.get("seeds_without", c.get("seeds_with", []))
         rows.append(
             f"<tr><td>{e(c['name'])}</td><td><code>{e(event)}</code></td>"
