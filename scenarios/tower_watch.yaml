@@ -43,12 +43,25 @@ fuser: {resolution_m: 1.0, prior: 0.01, alarm_period_s: 5.0}
 expect:
   detection.missed_fires: [0, 0]
   detection.false_alarms_confirmed: [0, 0]
+# In 3 of 20 quick seeds the spreading fire goes out before the end (its front runs out of
+# fuel): then no fire is missed, but none is confirmed either, hence two claims.
 claims:
-  - name: the fire is confirmed
+  - name: no fire burning at the end is missed
     when: {detection.missed_fires: [0, 0]}
     at_least: 0.8
+  - name: the fire is confirmed
+    when: {detection.true_alarms_confirmed: [1, null]}
+    at_least: 0.6
   - name: a false alarm is confirmed
     when: {detection.false_alarms_confirmed: [1, null]}
     at_most: 0.2
+  # 22 deg views stretch the fire's evidence along the lines of sight: the alarm ends 2-11 m
+  # from the fire (median 6.5 m over 20 quick seeds; unmeasured where the fire went out)
+  - name: the fire's alarm ends within 10 m of it
+    when: {detection.final_error_m: [null, 10]}
+    at_least: 0.55
+  - name: the confirmed alarm's covariance is consistent (NEES within the chi2(2) 99 % point)
+    when: {consistency.nees_mean: [null, 9.21]}
+    at_least: 0.6
 quick:
   mission: {search_area_m: [390, 450, 270, 330]}
