@@ -103,7 +103,7 @@ def _sweep(args: argparse.Namespace) -> int:
     try:
         seeds = parse_seeds(args.seeds)
         params = parse_params(args.param or [])
-        say = None if args.quiet else (lambda d, n: print(f"run {d}/{n} done", file=sys.stderr))
+        say = _progress(args)
         result = run_sweep(
             args.scenario,
             seeds,
@@ -134,6 +134,22 @@ def _sweep(args: argparse.Namespace) -> int:
     return 1 if result["failures"] else 0
 
 
+def _progress(args: argparse.Namespace):
+    """The Dask campaigns' progress messages (None with --quiet)."""
+    return None if args.quiet else (lambda d, n: print(f"run {d}/{n} done", file=sys.stderr))
+
+
+def _dask_options(p: argparse.ArgumentParser) -> None:
+    """The options sweep and verify share: mode, cluster, retries, quiet."""
+    p.add_argument("--quick", action="store_true", help="quick mode for every run")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    p.add_argument(
+        "--workers", type=int, default=2, help="local cluster worker processes (default: 2)"
+    )
+    p.add_argument("--retries", type=int, default=1, help="retries of a failed run (default: 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+
+
 def _verify(args: argparse.Namespace) -> int:
     from scenarios.spec import ScenarioError
     from scenarios.sweep import parse_seeds
@@ -141,7 +157,7 @@ def _verify(args: argparse.Namespace) -> int:
 
     try:
         seeds = parse_seeds(args.seeds)
-        say = None if args.quiet else (lambda d, n: print(f"run {d}/{n} done", file=sys.stderr))
+        say = _progress(args)
         results = run_verify(
             args.scenarios,
             seeds,
@@ -180,6 +196,7 @@ def _verify(args: argparse.Namespace) -> int:
 
 def _realcheck(args: argparse.Namespace) -> int:
     from scenarios.plugins import PluginError
+    from scenarios.realcheck import format_value as fmt
     from scenarios.realcheck import run_realcheck, table_rows
     from scenarios.spec import ScenarioError
     from sensors.errors import SensorError
@@ -199,9 +216,6 @@ def _realcheck(args: argparse.Namespace) -> int:
     except (ScenarioError, PluginError, SensorError) as exc:
         print(f"firebench realcheck: {exc}", file=sys.stderr)
         return 2
-
-    def fmt(v):
-        return "-" if v is None else (str(v) if isinstance(v, int) else f"{v:.4g}")
 
     print(f"{'kind':13} {'metric':24} {'real':>10} {'synthetic':>10} {'gap':>10}")
     for kind, k, r, y, g in table_rows(result):
@@ -457,14 +471,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=V1,V2",
         help="a dotted scenario field and its values (repeatable; all combinations run)",
     )
-    sw.add_argument("--quick", action="store_true", help="quick mode for every run")
-    sw.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
-    sw.add_argument(
-        "--workers", type=int, default=2, help="local cluster worker processes (default: 2)"
-    )
-    sw.add_argument("--retries", type=int, default=1, help="retries of a failed run (default: 1)")
+    _dask_options(sw)
     sw.add_argument("--out", help="output folder (default: out/sweep_<scenario>)")
-    sw.add_argument("--quiet", action="store_true", help="no progress messages")
     sw.set_defaults(func=_sweep)
     ver = sub.add_parser(
         "verify",
@@ -476,19 +484,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ver.add_argument("scenarios", nargs="+", help="bundled scenario names or YAML files")
     ver.add_argument("--seeds", default="0:30", help="START:STOP or a comma list (default: 0:30)")
-    ver.add_argument("--quick", action="store_true", help="quick mode for every run")
-    ver.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
-    ver.add_argument(
-        "--workers", type=int, default=2, help="local cluster worker processes (default: 2)"
-    )
-    ver.add_argument("--retries", type=int, default=1, help="retries of a failed run (default: 1)")
+    _dask_options(ver)
     ver.add_argument(
         "--out",
         default="out/verify",
         help="output folder: verify.json and verify.html (one folder per scenario when "
         "several are named; default: out/verify)",
     )
-    ver.add_argument("--quiet", action="store_true", help="no progress messages")
     ver.set_defaults(func=_verify)
     rc = sub.add_parser(
         "realcheck",

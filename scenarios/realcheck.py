@@ -617,7 +617,8 @@ def table_rows(result: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any]]:
     return rows
 
 
-def _fmt(v: Any) -> str:
+def format_value(v: Any) -> str:
+    """A table cell: ``-`` for None, integers as they are, numbers to 4 significant digits."""
     if v is None:
         return "-"
     if isinstance(v, int):
@@ -646,8 +647,8 @@ def _overlay_png(image: np.ndarray, seg: np.ndarray, mask: np.ndarray | None) ->
 def _html(result: dict[str, Any], pages: dict[str, dict[str, Side]]) -> str:
     e = html.escape
     rows = "".join(
-        f"<tr><td>{e(kind)}</td><td>{e(k)}</td><td>{_fmt(r)}</td><td>{_fmt(y)}</td>"
-        f"<td>{_fmt(g)}</td></tr>"
+        f"<tr><td>{e(kind)}</td><td>{e(k)}</td><td>{format_value(r)}</td><td>{format_value(y)}</td>"
+        f"<td>{format_value(g)}</td></tr>"
         for kind, k, r, y, g in table_rows(result)
     )
     figures = []
@@ -664,7 +665,7 @@ def _html(result: dict[str, Any], pages: dict[str, dict[str, Side]]) -> str:
         "td,th{border:1px solid #bbb;padding:3px 8px}</style></head><body>"
         f"<h1>Sim-to-real check</h1><p>Segmenter {e(str(result['segmenter']))}; synthetic "
         f"scenario {e(str(result['scenario']))}; clips resampled to "
-        f"{_fmt(result['rate_hz'])} Hz. Gap = synthetic - real. Green: segmented; red: the "
+        f"{format_value(result['rate_hz'])} Hz. Gap = synthetic - real. Green: segmented; red: the "
         "labelled fire's outline.</p><table><tr><th>kind</th><th>metric</th><th>real</th>"
         f"<th>synthetic</th><th>gap</th></tr>{rows}</table>{''.join(figures)}</body></html>\n"
     )
