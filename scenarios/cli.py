@@ -103,7 +103,7 @@ def _sweep(args: argparse.Namespace) -> int:
     try:
         seeds = parse_seeds(args.seeds)
         params = parse_params(args.param or [])
-        say = _progress(args)
+        say = _campaign_progress(args)
         result = run_sweep(
             args.scenario,
             seeds,
@@ -134,7 +134,7 @@ def _sweep(args: argparse.Namespace) -> int:
     return 1 if result["failures"] else 0
 
 
-def _progress(args: argparse.Namespace):
+def _campaign_progress(args: argparse.Namespace):
     """The Dask campaigns' progress messages (None with --quiet)."""
     return None if args.quiet else (lambda d, n: print(f"run {d}/{n} done", file=sys.stderr))
 
@@ -157,7 +157,7 @@ def _verify(args: argparse.Namespace) -> int:
 
     try:
         seeds = parse_seeds(args.seeds)
-        say = _progress(args)
+        say = _campaign_progress(args)
         results = run_verify(
             args.scenarios,
             seeds,
