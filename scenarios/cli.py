@@ -479,7 +479,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="check scenarios' claims over seeds (Wilson 95%% intervals); exit 1 when a "
         "claim is not demonstrated",
         description="Runs every seed of every scenario on Dask and checks the scenarios' "
-        "claims: at_least b passes when the Wilson 95%% interval's lower end is >= b, "
+        "claims: at_least b passes when the Wilson 95% interval's lower end is >= b, "
         "at_most b when its upper end is <= b; a run that raised counts against every claim.",
     )
     ver.add_argument("scenarios", nargs="+", help="bundled scenario names or YAML files")

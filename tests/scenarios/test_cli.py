@@ -15,6 +15,21 @@ def test_help_lists_commands(capsys):
     assert "demo" in out and "bench" in out
 
 
+def test_every_subcommand_help_renders_cleanly(capsys):
+    """argparse %-formats help strings but not descriptions: a literal "%%" or a stray
+    "%(" in the rendered text of any subcommand is a formatting mistake."""
+    import argparse
+
+    from scenarios.cli import build_parser
+
+    parser = build_parser()
+    subparsers = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    assert subparsers
+    for name, sub in subparsers[0].choices.items():
+        text = sub.format_help()
+        assert "%%" not in text and "%(" not in text, name
+
+
 def test_unknown_bench_target_is_an_error(capsys):
     assert main(["bench", "nothing"]) == 2
     assert "unknown target" in capsys.readouterr().err
