@@ -24,8 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
+from scenarios.strict_yaml import YamlInputError, load_yaml
 from scenes.world import ClutterConfig, SunConfig
 
 TICK_S = 0.1
@@ -824,9 +823,9 @@ def load_scenario(path: str | Path, *, quick: bool = False) -> Scenario:
     if not p.is_file():
         raise ScenarioError(f"{p}: scenario file not found")
     try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{p}: not valid YAML: {exc}") from None
+        data = load_yaml(p)
+    except YamlInputError as exc:
+        raise ScenarioError(str(exc)) from None
     return scenario_from_dict(data, source=str(p), quick=quick)
 
 

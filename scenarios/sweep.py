@@ -24,9 +24,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from scenarios.spec import ScenarioError
+from scenarios.strict_yaml import YamlInputError, load_yaml_text
 
 #: Metrics aggregated by a sweep (dotted paths into metrics.json).
 SWEEP_METRICS = (
@@ -73,7 +73,11 @@ def parse_params(items: Sequence[str]) -> dict[str, list[Any]]:
         if "=" not in item:
             raise ScenarioError(f"--param: need KEY=V1,V2,..., got {item!r}")
         key, values = item.split("=", 1)
-        out[key.strip()] = [yaml.safe_load(v) for v in values.split(",")]
+        key = key.strip()
+        try:
+            out[key] = [load_yaml_text(v, f"--param {key}") for v in values.split(",")]
+        except YamlInputError as exc:
+            raise ScenarioError(str(exc)) from None
     return out
 
 
