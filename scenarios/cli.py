@@ -131,7 +131,7 @@ def _sweep(args: argparse.Namespace) -> int:
     for f in result["failures"]:
         print(f"FAILED run: params {f['params']} seed {f['seed']}: {f['error']}", file=sys.stderr)
     print(f"\nwrote {out}/sweep.json, sweep.csv, sweep.png")
-    return 1 if result["failures"] else 0
+    return EXIT_INTERNAL if result["failures"] else EXIT_OK  # a run that raised is a defect
 
 
 def _campaign_progress(args: argparse.Namespace):
@@ -191,7 +191,9 @@ def _verify(args: argparse.Namespace) -> int:
                 print(f"  FAILED run: seed {x['seed']}: {x['error']}", file=sys.stderr)
         print(f"  {'verified' if r['passed'] else 'NOT verified'}")
     print(f"\nwrote {', '.join(map(str, written))} (and verify.html)")
-    return 0 if all(r["passed"] for r in results) else 1
+    if any(not x["ok"] for r in results for x in r["runs"]):
+        return EXIT_INTERNAL  # a run that raised is a defect, whatever the claims say
+    return EXIT_OK if all(r["passed"] for r in results) else EXIT_FAILED
 
 
 def _realcheck(args: argparse.Namespace) -> int:
@@ -368,6 +370,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="firebench",
         description="Synthetic-sensor test bench for cooperative UAV fire detection (grid fusion).",
+        epilog=EXIT_CODES_HELP,
     )
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser(
@@ -518,13 +521,123 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_OK = 0
+"""The command finished and its claims or bounds hold."""
+EXIT_FAILED = 1
+"""The command finished and a claim, an expected bound or a golden metric failed."""
+EXIT_BAD_INPUT = 2
+"""The input or the environment is bad (a file, a field, an option, OpenGL, --out)."""
+EXIT_INTERNAL = 3
+"""A defect in firebench: a short message, the traceback in ``firebench-error.log``."""
+EXIT_SIGINT = 130
+"""Interrupted by SIGINT (Ctrl-C): 128 + 2, the shells' convention."""
+EXIT_SIGTERM = 143
+"""Terminated by SIGTERM: 128 + 15."""
+
+EXIT_CODES_HELP = (
+    "exit codes: 0 done and every claim or bound holds; 1 a claim, bound or golden metric "
+    "failed; 2 bad input or environment; 3 internal error (traceback in "
+    "firebench-error.log in --out, or in the temporary folder); 130 SIGINT; 143 SIGTERM"
+)
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that ``finally`` blocks clean up as for Ctrl-C."""
+
+
+def _input_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions that mean bad input or a bad environment (exit 2)."""
+    from fusion.errors import FusionInputError
+    from scenarios.plugins import PluginError
+    from scenarios.spec import ScenarioError
+    from scenarios.strict_yaml import YamlInputError
+    from scenes.render import RenderingUnavailable
+    from sensors.errors import SensorError
+
+    return (
+        ScenarioError,
+        PluginError,
+        YamlInputError,
+        SensorError,
+        FusionInputError,
+        RenderingUnavailable,
+    )
+
+
+def _crash_log(args: argparse.Namespace, text: str) -> Path | None:
+    """Write ``text`` to firebench-error.log in --out (or the temporary folder); its path."""
+    import tempfile
+
+    folders = []
+    out = getattr(args, "out", None)
+    if out:
+        folders.append(Path(out))
+    folders.append(Path(tempfile.gettempdir()))
+    for folder in folders:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            name = (
+                "firebench-error.log"
+                if folder != folders[-1]
+                else (f"firebench-error-{os.getpid()}.log")
+            )
+            path = folder / name
+            path.write_text(text, encoding="utf-8", errors="backslashreplace")
+            return path
+        except OSError:
+            continue
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``firebench`` console script."""
+    """Entry point of the ``firebench`` console script; returns the exit code.
+
+    The one place where exceptions become exit codes (:data:`EXIT_OK` ...
+    :data:`EXIT_SIGTERM`): bad input is a one-line message and 2, a defect a short message,
+    the traceback in a log file and 3, SIGINT and SIGTERM 130 and 143 without a traceback.
+    """
+    import signal
+    import traceback
+
+    from scenarios.strict_yaml import excerpt
+
     args = build_parser().parse_args(argv)
     if getattr(args, "repeats", 1) < 1:
         print("firebench bench: --repeats must be >= 1", file=sys.stderr)
-        return 2
-    return args.func(args)
+        return EXIT_BAD_INPUT
+    command = f"firebench {args.command}"
+
+    def on_term(signum, frame):
+        raise _Terminated
+
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, on_term)
+    except ValueError:  # not the main thread (e.g. called from a test's worker thread)
+        pass
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print(f"\n{command}: interrupted (SIGINT)", file=sys.stderr)
+        return EXIT_SIGINT
+    except _Terminated:
+        print(f"\n{command}: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
+    except _input_errors() as exc:
+        print(f"{command}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:
+        log = _crash_log(args, traceback.format_exc())
+        where = f"; traceback in {log}" if log else ""
+        print(
+            f"{command}: internal error (a defect in firebench, please report it): "
+            f"{type(exc).__name__}: {excerpt(str(exc), 200)}{where}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -153,3 +153,66 @@ def test_run_exits_1_and_names_the_unmet_bounds(tmp_path, capsys, gl_backend):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["expectations"]["met"] is False
     assert (out / "report.html").stat().st_size > 0
+
+
+# --------------------------------------------------------------- exit codes (scenarios.cli.main)
+
+
+def _patched_demo(monkeypatch, behaviour):
+    import scenarios.cli as cli
+
+    monkeypatch.setattr(cli, "_demo", lambda args: behaviour())
+
+
+def test_an_internal_error_exits_3_with_the_traceback_in_out(monkeypatch, tmp_path, capsys):
+    def boom():
+        raise RuntimeError("x" * 10_000)
+
+    _patched_demo(monkeypatch, boom)
+    assert main(["demo", "--out", str(tmp_path / "o")]) == 3
+    err = capsys.readouterr().err
+    assert "internal error" in err and "RuntimeError" in err
+    assert "Traceback" not in err and len(err) < 600
+    log = tmp_path / "o" / "firebench-error.log"
+    assert "Traceback" in log.read_text() and "boom" in log.read_text()
+
+
+def test_bad_input_exits_2_in_one_line(monkeypatch, tmp_path, capsys):
+    from scenarios.spec import ScenarioError
+
+    def bad():
+        raise ScenarioError("f.yaml: mission.spacing_m: need a number")
+
+    _patched_demo(monkeypatch, bad)
+    assert main(["demo", "--out", str(tmp_path / "o")]) == 2
+    assert (
+        capsys.readouterr().err.strip()
+        == "firebench demo: f.yaml: mission.spacing_m: need a number"
+    )
+    assert not (tmp_path / "o").exists()
+
+
+def test_sigint_exits_130_and_sigterm_143_without_a_traceback(monkeypatch, tmp_path, capsys):
+    import os
+    import signal
+    import time
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    _patched_demo(monkeypatch, interrupted)
+    assert main(["demo", "--out", str(tmp_path / "o")]) == 130
+    assert "interrupted (SIGINT)" in capsys.readouterr().err
+
+    def terminated():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the handler raises in the main thread before this ends
+        raise AssertionError("SIGTERM not handled")
+
+    before = signal.getsignal(signal.SIGTERM)
+    _patched_demo(monkeypatch, terminated)
+    assert main(["demo", "--out", str(tmp_path / "o")]) == 143
+    err = capsys.readouterr().err
+    assert "terminated (SIGTERM)" in err and "Traceback" not in err
+    assert signal.getsignal(signal.SIGTERM) is before  # restored
+    assert not (tmp_path / "o").exists()

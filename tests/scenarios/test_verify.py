@@ -222,6 +222,17 @@ def test_cli_prints_the_claims_and_exits_1_on_a_failed_claim(tmp_path, capsys, m
         assert "the fire is confirmed" in printed and ("pass" if passed else "FAIL") in printed
         assert json.loads((out / "verify.json").read_text())["passed"] is passed
 
+    def crashed():  # a run that raised is a defect (exit 3), even where the claims pass
+        result = canned(True)
+        result[0]["runs"][3] = {"seed": 3, "ok": False, "error": "RuntimeError: boom"}
+        return result
+
+    monkeypatch.setattr(verify, "run_verify", lambda *a, **k: crashed())
+    out = tmp_path / "crashed"
+    assert cli.main(["verify", "s", "--seeds", "0:20", "--quick", "--out", str(out)]) == 3
+    assert "FAILED run: seed 3: RuntimeError: boom" in capsys.readouterr().err
+    assert (out / "verify.json").is_file()  # the campaign's results are still written
+
 
 def test_cli_exit_codes(tmp_path, capsys):
     data = _bundled_data("lossy_network")
