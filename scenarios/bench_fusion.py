@@ -38,12 +38,10 @@ their footprint costs, so the two figures should be close.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
@@ -271,11 +269,3 @@ def run_bench(repeats: int = 30, large: int = 2000) -> dict[str, dict[str, float
     result["camera_update_ms"] = result["grid_400"]["camera_update_ms"]
     result["front_speed_over_r0"] = result["spread"]["front_speed_over_r0"]
     return result
-
-
-def write_json(result: dict, path: Path) -> None:
-    """Write ``result`` atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(result, indent=2))
-    tmp.replace(path)

@@ -12,8 +12,12 @@ from pathlib import Path
 
 def _demo(args: argparse.Namespace) -> int:
     from scenarios.fusion_demo import DemoConfig, run_demo
+    from scenarios.output import claim_output
 
-    report = run_demo(DemoConfig(seed=args.seed), Path(args.out))
+    config = DemoConfig(seed=args.seed)
+    with claim_output(args.out, "demo") as claim:
+        report = run_demo(config, claim.staging)
+        claim.publish()
     best = min(report["alarms_after_cameras"], key=lambda a: a["error_to_truth_m"], default=None)
     print(f"wrote {args.out}/report.json, grid_1_after_sweep.png, grid_2_after_cameras.png")
     if best is not None:
@@ -50,30 +54,28 @@ def _progress(quiet: bool):
 
 
 def _run(args: argparse.Namespace) -> int:
-    from scenarios.plugins import PluginError
+    from scenarios.output import claim_output
     from scenarios.runner import prepare, run_scenario
     from scenarios.spec import ScenarioError
 
+    s = prepare(args.scenario, seed=args.seed, quick=args.quick)
+    out = Path(args.out or f"out/{s.name}")
     try:
-        s = prepare(args.scenario, seed=args.seed, quick=args.quick)
-        out = Path(args.out or f"out/{s.name}")
-        try:
-            snapshots = tuple(float(v) for v in (args.snapshots or "").split(",") if v)
-        except ValueError:
-            msg = f"--snapshots: need numbers T1,T2,..., got {args.snapshots!r}"
-            raise ScenarioError(msg) from None
+        snapshots = tuple(float(v) for v in (args.snapshots or "").split(",") if v)
+    except ValueError:
+        msg = f"--snapshots: need numbers T1,T2,..., got {args.snapshots!r}"
+        raise ScenarioError(msg) from None
+    with claim_output(out, "run") as claim:
         metrics, failures = run_scenario(
             s,
-            out,
+            claim.staging,
             segmenter=args.segmenter,
             fuser=args.fuser,
             dataset=args.dataset,
             progress=_progress(args.quiet),
             snapshot_times_s=snapshots,
         )
-    except (ScenarioError, PluginError) as exc:
-        print(f"firebench run: {exc}", file=sys.stderr)
-        return 2
+        claim.publish()
     if not args.quiet:
         print("", file=sys.stderr)
     d = metrics["detection"]
@@ -97,13 +99,14 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from scenarios.spec import ScenarioError
+    from scenarios.output import claim_output
+    from scenarios.runner import prepare
     from scenarios.sweep import parse_params, parse_seeds, run_sweep, write_sweep
 
-    try:
-        seeds = parse_seeds(args.seeds)
-        params = parse_params(args.param or [])
-        say = _campaign_progress(args)
+    seeds = parse_seeds(args.seeds)
+    params = parse_params(args.param or [])
+    out = Path(args.out or f"out/sweep_{prepare(args.scenario).name}")
+    with claim_output(out, "sweep") as claim:
         result = run_sweep(
             args.scenario,
             seeds,
@@ -112,13 +115,10 @@ def _sweep(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             workers=args.workers,
             retries=args.retries,
-            progress=say,
+            progress=_campaign_progress(args),
         )
-    except ScenarioError as exc:
-        print(f"firebench sweep: {exc}", file=sys.stderr)
-        return 2
-    out = Path(args.out or f"out/sweep_{result['scenario']}")
-    write_sweep(result, out)
+        write_sweep(result, claim.staging)
+        claim.publish()
     for row in result["table"]:
         label = ", ".join(f"{k}={v}" for k, v in row["params"].items()) or "(scenario as is)"
         print(f"\n{label}: {row['runs']} runs, {row['failed']} failed")
@@ -151,13 +151,12 @@ def _dask_options(p: argparse.ArgumentParser) -> None:
 
 
 def _verify(args: argparse.Namespace) -> int:
-    from scenarios.spec import ScenarioError
+    from scenarios.output import claim_output
     from scenarios.sweep import parse_seeds
     from scenarios.verify import run_verify, write_verify
 
-    try:
-        seeds = parse_seeds(args.seeds)
-        say = _campaign_progress(args)
+    seeds = parse_seeds(args.seeds)
+    with claim_output(args.out, "verify") as claim:
         results = run_verify(
             args.scenarios,
             seeds,
@@ -165,15 +164,11 @@ def _verify(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             workers=args.workers,
             retries=args.retries,
-            progress=say,
+            progress=_campaign_progress(args),
         )
-    except ScenarioError as exc:
-        print(f"firebench verify: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # e.g. an unreachable --scheduler
-        print(f"firebench verify: --scheduler {args.scheduler}: {exc}", file=sys.stderr)
-        return 2
-    written = write_verify(results, Path(args.out))
+        staged = write_verify(results, claim.staging)
+        target = claim.publish()
+    written = [target / p.relative_to(claim.staging) for p in staged]
     for r in results:
         mode = "quick" if r["quick"] else "full"
         print(f"\n{r['scenario']} ({len(r['seeds'])} seeds, {mode} mode)")
@@ -197,16 +192,14 @@ def _verify(args: argparse.Namespace) -> int:
 
 
 def _realcheck(args: argparse.Namespace) -> int:
-    from scenarios.plugins import PluginError
+    from scenarios.output import claim_output
     from scenarios.realcheck import format_value as fmt
     from scenarios.realcheck import run_realcheck, table_rows
-    from scenarios.spec import ScenarioError
-    from sensors.errors import SensorError
 
-    try:
+    with claim_output(args.out, "realcheck") as claim:
         result = run_realcheck(
             Path(args.real_dir),
-            Path(args.out),
+            claim.staging,
             scenario=args.scenario,
             quick=args.quick,
             synthetic=None if args.synthetic is None else Path(args.synthetic),
@@ -215,9 +208,7 @@ def _realcheck(args: argparse.Namespace) -> int:
             ir_fire_class=args.ir_fire_class,
             seed=args.seed,
         )
-    except (ScenarioError, PluginError, SensorError) as exc:
-        print(f"firebench realcheck: {exc}", file=sys.stderr)
-        return 2
+        claim.publish()
 
     print(f"{'kind':13} {'metric':24} {'real':>10} {'synthetic':>10} {'gap':>10}")
     for kind, k, r, y, g in table_rows(result):
@@ -238,7 +229,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _regress(args: argparse.Namespace) -> int:
-    from scenarios.mission import write_json
+    from scenarios.output import write_json
     from scenarios.plugins import PluginError
     from scenarios.runner import bundled, compare, golden_path, prepare, run_scenario
     from scenarios.spec import ScenarioError
@@ -285,8 +276,10 @@ def _bench(args: argparse.Namespace) -> int:
             f"firebench bench: unknown target {args.target!r} (available: {known})", file=sys.stderr
         )
         return 2
-    from scenarios.bench_fusion import write_json
+    from scenarios.output import check_output_file, write_json
 
+    if args.json:
+        check_output_file(args.json, "--json")  # before the benchmark, not after
     if args.target == "fusion":
         from scenarios.bench_fusion import run_bench
 
@@ -325,7 +318,8 @@ def _bench(args: argparse.Namespace) -> int:
     text = json.dumps(result, indent=2)
     print(text)
     if args.json:
-        write_json(result, Path(args.json))
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        write_json(Path(args.json), result)
     return 0
 
 
@@ -333,6 +327,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from scenarios.calibrate import ReferenceSet, run_calibration, write_calibration
+    from scenarios.output import claim_output
 
     ref = ReferenceSet()
     if args.quick:
@@ -347,8 +342,10 @@ def _calibrate(args: argparse.Namespace) -> int:
     if args.views is not None:
         ref = replace(ref, camera_views=args.views, uv_readings=2 * args.views)
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
-    run = run_calibration(ref, seed=args.seed, progress=say)
-    path = write_calibration(run, Path(args.out))
+    with claim_output(args.out, "calibrate") as claim:
+        run = run_calibration(ref, seed=args.seed, progress=say)
+        staged = write_calibration(run, claim.staging)
+        path = claim.publish() / staged.relative_to(claim.staging)
     table = run.calibration
     thr = "Otsu (no fire in training)" if run.ir_threshold is None else run.ir_threshold
     print(f"wrote {path} and calibration.png in {run.seconds:.0f} s (IR threshold {thr} counts)")
@@ -548,6 +545,7 @@ class _Terminated(BaseException):
 def _input_errors() -> tuple[type[BaseException], ...]:
     """The exceptions that mean bad input or a bad environment (exit 2)."""
     from fusion.errors import FusionInputError
+    from scenarios.output import OutputError
     from scenarios.plugins import PluginError
     from scenarios.spec import ScenarioError
     from scenarios.strict_yaml import YamlInputError
@@ -556,6 +554,7 @@ def _input_errors() -> tuple[type[BaseException], ...]:
 
     return (
         ScenarioError,
+        OutputError,
         PluginError,
         YamlInputError,
         SensorError,
@@ -568,20 +567,17 @@ def _crash_log(args: argparse.Namespace, text: str) -> Path | None:
     """Write ``text`` to firebench-error.log in --out (or the temporary folder); its path."""
     import tempfile
 
+    from scenarios.output import CRASH_LOG
+
     folders = []
     out = getattr(args, "out", None)
     if out:
         folders.append(Path(out))
     folders.append(Path(tempfile.gettempdir()))
-    for folder in folders:
+    for i, folder in enumerate(folders):
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            name = (
-                "firebench-error.log"
-                if folder != folders[-1]
-                else (f"firebench-error-{os.getpid()}.log")
-            )
-            path = folder / name
+            path = folder / (CRASH_LOG if i < len(folders) - 1 else f"{CRASH_LOG}.{os.getpid()}")
             path.write_text(text, encoding="utf-8", errors="backslashreplace")
             return path
         except OSError:

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import dataclasses
 import heapq
-import json
 import math
 import time
 from collections.abc import Callable
@@ -856,10 +855,3 @@ class _Mission:
                     },
                 )
             )
-
-
-def write_json(path: Path, data: Any) -> None:
-    """Write JSON atomically (a temporary file renamed over the target)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, allow_nan=False))
-    tmp.replace(path)

@@ -503,7 +503,8 @@ def run_realcheck(
     Raises:
         RealCheckError / ScenarioError: bad input, naming the file or field.
     """
-    from scenarios.mission import make_segmenter, write_json
+    from scenarios.mission import make_segmenter
+    from scenarios.output import write_json
     from scenarios.runner import prepare, run_scenario
 
     if (scenario is None) == (synthetic is None):

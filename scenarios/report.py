@@ -29,7 +29,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from scenarios.mission import MissionLog, write_json
+from scenarios.mission import MissionLog
+from scenarios.output import write_json
 
 
 def _atomic_png(path: Path, img: np.ndarray) -> None:

@@ -66,6 +66,10 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
+SCHEDULER_TIMEOUT_S = 20.0
+"""How long to wait for an existing Dask scheduler to answer, seconds."""
+
+
 def parse_params(items: Sequence[str]) -> dict[str, list[Any]]:
     """``["mission.spacing_m=20,30"]`` to ``{"mission.spacing_m": [20, 30]}`` (YAML scalars)."""
     out: dict[str, list[Any]] = {}
@@ -197,7 +201,15 @@ def run_tasks(
             cluster = LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
             )
-        client = Client(scheduler or cluster)
+        if scheduler is None:
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
+            except (OSError, ValueError, TypeError) as exc:  # OSError covers timeouts
+                raise ScenarioError(
+                    f"--scheduler {scheduler}: cannot connect: {type(exc).__name__}: {exc}"
+                ) from None
         futures = {
             client.submit(run_fn, *task, retries=retries, pure=False): i
             for i, task in enumerate(tasks)
@@ -296,7 +308,7 @@ def run_sweep(
 
 def write_sweep(result: dict[str, Any], out: Path) -> None:
     """``sweep.json``, ``sweep.csv`` and ``sweep.png`` into ``out``."""
-    from scenarios.mission import write_json
+    from scenarios.output import write_json
 
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "sweep.json", result)

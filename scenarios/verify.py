@@ -240,7 +240,7 @@ def _html(r: dict[str, Any]) -> str:
 
 def write_verify(results: Sequence[dict[str, Any]], out: Path) -> list[Path]:
     """``verify.json`` and ``verify.html`` (module docstring); the JSON files written."""
-    from scenarios.mission import write_json
+    from scenarios.output import write_json
 
     out = Path(out)
     written = []

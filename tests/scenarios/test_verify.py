@@ -239,8 +239,11 @@ def test_cli_exit_codes(tmp_path, capsys):
     data.pop("claims")
     bare = tmp_path / "bare.yaml"
     bare.write_text(yaml.safe_dump(data))
-    assert cli.main(["verify", str(bare), "--seeds", "0:2", "--out", str(tmp_path)]) == 2
+    out = tmp_path / "v"
+    assert cli.main(["verify", str(bare), "--seeds", "0:2", "--out", str(out)]) == 2
     assert "claims: the scenario states no claims" in capsys.readouterr().err
-    assert cli.main(["verify", "lossy_network", "--seeds", "3:1", "--out", str(tmp_path)]) == 2
+    assert cli.main(["verify", "lossy_network", "--seeds", "3:1", "--out", str(out)]) == 2
     assert "--seeds" in capsys.readouterr().err
-    assert not (tmp_path / "verify.json").exists()  # nothing written on bad input
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bare.yaml"]  # nothing written
+    assert cli.main(["verify", "lossy_network", "--seeds", "0:2", "--out", str(tmp_path)]) == 2
+    assert "files firebench did not write (bare.yaml)" in capsys.readouterr().err

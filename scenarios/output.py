@@ -1,0 +1,269 @@
+"""Output folders that a command owns: checked and locked before any work, published at the end.
+
+A command that writes ``--out DIR`` opens it with :func:`claim_output` before it simulates
+anything:
+
+1. ``DIR`` is checked: not an existing file, every name within the file system's limit, its
+   parent creatable and writable, and, when ``DIR`` already exists and is not empty, holding
+   a previous firebench output (the marker file :data:`MARKER`). firebench replaces a whole
+   output folder, so it refuses a folder with anything else in it rather than delete it.
+2. A lock beside it (``.<hash>.firebench.lock`` in the parent, naming the owner's pid) is
+   taken with ``O_EXCL``: a second command into the same ``DIR`` fails at once with the
+   first one's pid. A lock whose process is gone is stale and taken over.
+3. The command writes into a fresh staging folder beside ``DIR`` (a short, unique name).
+   :meth:`OutputClaim.publish` renames it to ``DIR`` (the previous output, if any, moved
+   aside and removed): readers see the old output or the new one, never a mixture.
+4. An exception, SIGINT or SIGTERM before publishing removes the staging folder and the lock:
+   ``DIR`` is left as it was.
+
+Every failure of the checks is an :class:`OutputError` naming ``--out`` and the reason.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import hashlib
+import json
+import os
+import shutil
+import time
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+MARKER = ".firebench-output"
+"""The file that marks a folder as written by firebench (JSON: command, pid, time)."""
+
+
+CRASH_LOG = "firebench-error.log"
+"""The traceback of an internal error (exit 3), written into ``--out``."""
+
+
+class OutputError(ValueError):
+    """An unusable ``--out``: names the folder and the reason."""
+
+
+def write_json(path: str | Path, data: Any) -> None:
+    """Write JSON atomically: a uniquely named temporary file beside it, renamed over it.
+
+    NaN and infinities are refused (``allow_nan=False``): metrics.json is strict JSON.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        tmp.write_text(json.dumps(data, indent=2, allow_nan=False))
+        tmp.replace(path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+@dataclass
+class OutputClaim:
+    """A claimed output folder: write into :attr:`staging`, then :meth:`publish`."""
+
+    target: Path
+    staging: Path
+    lock: Path
+    command: str
+    published: bool = False
+
+    def publish(self) -> Path:
+        """Move the staged output to the target folder (replacing a previous output)."""
+        (self.staging / MARKER).write_text(
+            json.dumps({"command": self.command, "pid": os.getpid(), "time_unix_s": time.time()})
+        )
+        old = None
+        if self.target.exists():
+            old = self.target.with_name(f".firebench-old-{uuid.uuid4().hex[:12]}")
+            self.target.rename(old)
+        self.staging.rename(self.target)
+        self.published = True
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        return self.target
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        return 255
+
+
+def _exists(p: Path) -> bool:
+    try:
+        return p.exists()
+    except OSError:  # e.g. a name too long to stat
+        return False
+
+
+def _existing_ancestor(p: Path) -> Path:
+    while not _exists(p) and p != p.parent:
+        p = p.parent
+    return p
+
+
+PATH_MAX_BYTES = 4000
+"""Longest output path accepted, bytes (Linux's PATH_MAX is 4096, less room for file names)."""
+
+
+def check_output(path: str | Path, option: str = "--out") -> Path:
+    """The checks of step 1 without side effects; the absolute target folder.
+
+    Raises:
+        OutputError: naming ``option``, the folder and the reason.
+    """
+    raw = str(path)
+    if not raw.strip():
+        raise OutputError(f"{option}: empty path")
+    if "\x00" in raw:
+        raise OutputError(f"{option}: a NUL character in the path")
+    try:
+        raw.encode("utf-8")
+    except UnicodeEncodeError:
+        raise OutputError(f"{option}: the path is not valid Unicode text") from None
+    target = Path(os.path.abspath(raw))
+    if len(str(target).encode("utf-8")) > PATH_MAX_BYTES:
+        raise OutputError(f"{option} {raw[:40]}...: a path longer than {PATH_MAX_BYTES} bytes")
+    ancestor = _existing_ancestor(target)
+    limit = _name_max(ancestor if ancestor.is_dir() else ancestor.parent)
+    for part in target.parts:
+        if len(part.encode("utf-8")) > limit:
+            shown = part[:40] + "..."
+            raise OutputError(
+                f"{option}: the name {shown!r} is {len(part.encode())} bytes, more than the "
+                f"file system's {limit}"
+            )
+    if target.is_file() or (target.exists() and not target.is_dir()):
+        raise OutputError(f"{option} {raw}: is a file, not a folder")
+    if ancestor.is_file():
+        raise OutputError(f"{option} {raw}: {ancestor} is a file, so no folder can be made in it")
+    if target.is_dir():
+        entries = [e.name for e in target.iterdir()]
+        if MARKER not in entries and set(entries) - {CRASH_LOG}:
+            raise OutputError(
+                f"{option} {raw}: the folder holds files firebench did not write "
+                f"({', '.join(sorted(entries)[:3])}{', ...' if len(entries) > 3 else ''}); "
+                "firebench replaces its whole output folder, so name a new or empty one"
+            )
+    if target == Path(target.anchor):
+        raise OutputError(f"{option} {raw}: the root folder cannot be an output folder")
+    return target
+
+
+def check_output_file(path: str | Path, option: str) -> Path:
+    """Check an output *file* before any work; its absolute path.
+
+    Not a folder, every name within the file system's limit, in a folder that exists or can
+    be made, and writable.
+
+    Raises:
+        OutputError: naming ``option``, the file and the reason.
+    """
+    raw = str(path)
+    if not raw.strip() or "\x00" in raw:
+        raise OutputError(f"{option}: need a file path, got {raw[:60]!r}")
+    target = Path(os.path.abspath(raw))
+    ancestor = _existing_ancestor(target.parent)
+    limit = _name_max(ancestor)
+    for part in target.parts:
+        if len(part.encode("utf-8", "surrogateescape")) > limit:
+            raise OutputError(f"{option} {raw[:40]}...: a name longer than {limit} bytes")
+    if target.is_dir():
+        raise OutputError(f"{option} {raw}: is a folder, not a file")
+    if not ancestor.is_dir():
+        raise OutputError(f"{option} {raw}: {ancestor} is a file, so no folder can be made in it")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputError(f"{option} {raw}: {ancestor} is not writable")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise OutputError(f"{option} {raw}: the file is not writable")
+    return target
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def _take_lock(lock: Path, option: str, shown: str) -> None:
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            try:
+                pid = int(lock.read_text().strip() or "0")
+            except (OSError, ValueError):
+                pid = 0
+            if pid > 0 and pid != os.getpid() and _pid_alive(pid):
+                raise OutputError(
+                    f"{option} {shown}: another firebench command (pid {pid}) is writing this "
+                    f"folder; wait for it, or choose another (lock {lock})"
+                ) from None
+            with contextlib.suppress(FileNotFoundError):
+                lock.unlink()  # stale: its process is gone
+            continue
+        except OSError as exc:
+            raise OutputError(
+                f"{option} {shown}: cannot write in {lock.parent}: {exc.strerror or exc}"
+            ) from None
+        with os.fdopen(fd, "w") as f:
+            f.write(str(os.getpid()))
+        return
+    raise OutputError(f"{option} {shown}: could not take the lock {lock}")
+
+
+@contextlib.contextmanager
+def claim_output(path: str | Path, command: str, option: str = "--out") -> Iterator[OutputClaim]:
+    """Check and lock ``path`` and yield the claim; clean up on the way out.
+
+    The command writes into the claim's :attr:`~OutputClaim.staging` folder; the staging
+    folder and the lock are removed on the way out.
+
+    The caller publishes with :meth:`OutputClaim.publish`; leaving the block without
+    publishing (an error, an interrupt) leaves ``path`` as it was.
+
+    Raises:
+        OutputError: the folder fails the checks, cannot be written, or is locked.
+    """
+    shown = str(path)
+    target = check_output(path, option)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(
+            f"{option} {shown}: cannot create {target.parent}: {exc.strerror or exc}"
+        ) from None
+    digest = hashlib.sha256(target.name.encode("utf-8")).hexdigest()[:16]
+    lock = target.parent / f".{digest}.firebench.lock"
+    _take_lock(lock, option, shown)
+    staging = target.parent / f".firebench-staging-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    try:
+        try:
+            staging.mkdir()
+        except OSError as exc:
+            raise OutputError(
+                f"{option} {shown}: cannot write in {target.parent}: {exc.strerror or exc}"
+            ) from None
+        claim = OutputClaim(target=target, staging=staging, lock=lock, command=command)
+        try:
+            yield claim
+        except OSError as exc:
+            if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES):
+                raise OutputError(
+                    f"{option} {shown}: writing the output failed: {exc.strerror or exc}; "
+                    "nothing was published"
+                ) from None
+            raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+        with contextlib.suppress(FileNotFoundError):
+            lock.unlink()

@@ -1,0 +1,179 @@
+"""Output folders: checked and locked before work, published whole, left as they were on failure."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from scenarios import cli
+from scenarios.output import (
+    MARKER,
+    OutputError,
+    check_output,
+    check_output_file,
+    claim_output,
+    write_json,
+)
+
+
+def _tree(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+def _previous_output(folder):
+    folder.mkdir(parents=True)
+    (folder / MARKER).write_text("{}")
+    (folder / "metrics.json").write_text('{"old": true}')
+    (folder / "grid_07.png").write_text("old")
+    return _tree(folder)
+
+
+def test_publish_replaces_the_previous_output_whole(tmp_path):
+    target = tmp_path / "out" / "run"
+    _previous_output(target)
+    with claim_output(target, "run") as claim:
+        assert claim.staging.parent == target.parent and claim.staging.is_dir()
+        (claim.staging / "metrics.json").write_text('{"new": true}')
+        assert json.loads((target / "metrics.json").read_text()) == {"old": True}  # not yet
+        claim.publish()
+    assert _tree(target) == sorted([MARKER, "metrics.json"])  # the old grid_07 is gone
+    assert json.loads((target / "metrics.json").read_text()) == {"new": True}
+    assert json.loads((target / MARKER).read_text())["command"] == "run"
+    assert _tree(tmp_path / "out") == ["run"] + [
+        f"run/{n}" for n in sorted([MARKER, "metrics.json"])
+    ]
+
+
+@pytest.mark.parametrize("interrupt", [RuntimeError("boom"), KeyboardInterrupt()])
+def test_a_failure_before_publishing_leaves_the_folder_as_it_was(tmp_path, interrupt):
+    target = tmp_path / "run"
+    before = _previous_output(target)
+    with pytest.raises(type(interrupt)), claim_output(target, "run") as claim:
+        (claim.staging / "metrics.json").write_text("half")
+        raise interrupt
+    assert _tree(target) == before
+    assert (target / "metrics.json").read_text() == '{"old": true}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no staging, no lock
+
+
+def test_a_new_folder_that_fails_is_never_created(tmp_path):
+    with pytest.raises(RuntimeError), claim_output(tmp_path / "new", "run"):
+        raise RuntimeError
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_second_command_into_the_same_folder_is_refused_with_the_first_ones_pid(tmp_path):
+    target = tmp_path / "run"
+    code = (
+        f"from scenarios.output import claim_output\nwith claim_output({str(target)!r}, 'x'): pass"
+    )
+    with claim_output(target, "run") as first:
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        assert done.returncode != 0
+        assert f"another firebench command (pid {os.getpid()})" in done.stderr
+        first.publish()
+    assert target.is_dir()
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr  # released
+
+
+def test_a_stale_lock_is_taken_over(tmp_path):
+    target = tmp_path / "run"
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True
+    )
+    pid = int(dead.stdout)
+    with claim_output(target, "run") as claim:
+        lock = claim.lock
+    lock.write_text(str(pid))  # a lock left by a process that has exited
+    with claim_output(target, "run") as claim:
+        claim.publish()
+    assert not lock.exists()
+
+
+def test_folders_that_cannot_be_outputs_are_named(tmp_path):
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(OutputError, match="is a file"):
+        check_output(tmp_path / "f")
+    with pytest.raises(OutputError, match="is a file, so no folder"):
+        check_output(tmp_path / "f" / "sub")
+    with pytest.raises(OutputError, match="more than the file system's"):
+        check_output(tmp_path / ("n" * 300))
+    with pytest.raises(OutputError, match="a path longer than"):
+        check_output(tmp_path / "/".join(["d" * 200] * 30))
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("x")
+    with pytest.raises(OutputError, match=r"files firebench did not write.*thesis\.tex"):
+        check_output(mine)
+    (tmp_path / "empty").mkdir()
+    assert check_output(tmp_path / "empty") == tmp_path / "empty"
+    with pytest.raises(OutputError, match="empty path"):
+        check_output("")
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_parent_is_refused_before_work(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        with pytest.raises(OutputError, match="cannot write"), claim_output(ro / "run", "run"):
+            pass
+    finally:
+        ro.chmod(0o755)
+
+
+def test_output_files_are_checked(tmp_path):
+    with pytest.raises(OutputError, match=r"--json .*is a folder"):
+        check_output_file(tmp_path, "--json")
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(OutputError, match="is a file, so no folder"):
+        check_output_file(tmp_path / "f" / "b.json", "--json")
+    assert check_output_file(tmp_path / "a" / "b.json", "--json") == tmp_path / "a" / "b.json"
+
+
+def test_write_json_is_atomic_and_leaves_no_temporary_file(tmp_path):
+    write_json(tmp_path / "m.json", {"a": 1})
+    assert json.loads((tmp_path / "m.json").read_text()) == {"a": 1}
+    with pytest.raises(ValueError):
+        write_json(tmp_path / "m.json", {"a": float("nan")})
+    assert json.loads((tmp_path / "m.json").read_text()) == {"a": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["m.json"]
+
+
+# ------------------------------------------------------------------- through the command line
+
+
+def test_run_refuses_a_bad_out_before_simulating(tmp_path, monkeypatch, capsys):
+    import scenarios.runner as runner
+
+    def never(*a, **k):
+        raise AssertionError("the simulation started")
+
+    monkeypatch.setattr(runner, "run_scenario", never)
+    (tmp_path / "f").write_text("x")
+    assert (
+        cli.main(["run", "lossy_network", "--quick", "--quiet", "--out", str(tmp_path / "f")]) == 2
+    )
+    err = capsys.readouterr().err
+    assert "--out" in err and "is a file" in err
+
+
+def test_an_interrupted_run_leaves_out_as_it_was(tmp_path, monkeypatch, capsys):
+    import scenarios.runner as runner
+
+    def interrupted(s, out, **k):
+        (out / "grid_00.png").write_text("half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "run_scenario", interrupted)
+    target = tmp_path / "run"
+    before = _previous_output(target)
+    assert cli.main(["run", "lossy_network", "--quick", "--quiet", "--out", str(target)]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "Traceback" not in err
+    assert _tree(target) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
