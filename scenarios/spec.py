@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from scenarios.strict_yaml import YamlInputError, load_yaml
+from scenarios.strict_yaml import YamlInputError, excerpt, load_yaml
 from scenes.world import ClutterConfig, SunConfig
 
 TICK_S = 0.1
@@ -33,6 +33,76 @@ TICK_S = 0.1
 
 class ScenarioError(ValueError):
     """An invalid scenario: the message names the file, the field path and the reason."""
+
+
+MAX_STRING_CHARS = 4000
+"""Longest string field accepted (a description; names are shorter, see NAME_PATTERN)."""
+
+NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"
+"""A scenario's name and every id: it names output folders and files, so letters, digits,
+``_``, ``.`` and ``-`` only, not starting with ``.`` or ``-``, at most 64 characters (no
+``/``, no ``..`` path, nothing a shell or a file system would read otherwise)."""
+
+# Upper (and some lower) bounds of the numeric fields: physical limits and work-size limits,
+# checked before anything is built so that a value that would overflow, exhaust memory or
+# stall the machine is named as the field it is. ``[]`` is every item of a list; a bound on
+# a vector applies to each component (``lo`` None: only the upper bound, in absolute value).
+LIMITS: tuple[tuple[str, float | None, float, str], ...] = (
+    ("duration_s", None, 86_400.0, "a day; the bench's missions last minutes"),
+    ("world.terrain.relief_m", None, 9_000.0, "more relief than Earth has"),
+    (
+        "world.terrain.window_origin_m",
+        None,
+        40_000.0,
+        "the Jacksboro DEM spans about 30 km x 32 km",
+    ),
+    ("world.fires[].diameter_m", None, 200.0, "a landscape fire front, not a detection target"),
+    ("world.fires[].start_s", None, 86_400.0, "a day"),
+    ("world.distractors[].size_m", None, 100.0, "larger than any false-alarm source modelled"),
+    ("world.distractors[].yaw_deg", None, 360.0, "a full turn"),
+    ("world.wind_m_s", None, 40.0, "above violent storm (Beaufort 11 ends at 32.6 m/s)"),
+    ("world.clutter.density_scale", None, 10.0, "work-size limit"),
+    ("world.clutter.max_instances", None, 5_000, "work-size limit (meshes in one scene)"),
+    ("world.clutter.buildings", None, 500, "work-size limit (meshes in one scene)"),
+    ("world.clutter.road_vehicles", None, 500, "work-size limit (meshes in one scene)"),
+    ("fleet[].start_m", None, 20_000.0, "work-size limit"),
+    (
+        "fleet[].sensors.uv.max_range_m",
+        None,
+        1_000.0,
+        "UV flame sensors detect a fire at tens "
+        "of metres (Hamamatsu UVTRON: a lighter flame at 5 m)",
+    ),
+    ("fleet[].navigation_scale", None, 100.0, "navigation errors 100 times the vehicle's own"),
+    ("fleet[].turbulence_sigma_m_s", None, 20.0, "gusts beyond any flyable air"),
+    ("mission.altitude_agl_m", None, 3_000.0, "above any UAV fire-survey altitude"),
+    ("mission.speed_m_s", None, 60.0, "faster than rotorcraft UAVs fly (about 50 m/s at most)"),
+    ("mission.dispatch.orbit_radius_m", None, 2_000.0, "the world's size"),
+    ("mission.dispatch.orbit_altitude_m", None, 3_000.0, "above any UAV fire-survey altitude"),
+    ("mission.dispatch.orbit_speed_m_s", None, 60.0, "faster than rotorcraft UAVs fly"),
+    ("mission.dispatch.transit_speed_m_s", None, 60.0, "faster than rotorcraft UAVs fly"),
+    ("mission.dispatch.turns", None, 100.0, "work-size limit"),
+    ("network.latency_s", None, 600.0, "ten minutes"),
+    ("network.jitter_s", None, 600.0, "ten minutes"),
+    ("fuser.resolution_m", None, 100.0, "coarser than the fire-size cells of the paper"),
+    (
+        "fuser.spread.rate_of_spread_m_s",
+        None,
+        10.0,
+        "faster than the fastest grassfires (about 7 m/s, Cheney and Gould 1995)",
+    ),
+    ("fuser.alarm_period_s", None, 86_400.0, "a day"),
+    ("fuser.confirm_evaluations", None, 1_000, "work-size limit"),
+    ("fuser.gate_m", None, 2_000.0, "the world's size"),
+    ("fuser.uv_pose_samples", None, 10_000, "work-size limit (samples per UV reading)"),
+)
+"""``(field path, lower bound or None, upper bound, why)`` for every bounded number."""
+
+MAX_ITEMS = {"world.fires": 50, "world.distractors": 200, "expect": 100, "claims": 100}
+"""Most items in a list or mapping field (work-size limits)."""
+
+MAX_SEARCH_LINES = 2_000
+"""Most search lines a mission may fly (a work-size limit on ``mission.spacing_m``)."""
 
 
 # ----------------------------------------------------------------------------- the models
@@ -452,18 +522,18 @@ def _convert(tp: Any, value: Any, where: _Where) -> Any:
                 return _convert(a, value, where)
             except ScenarioError:
                 continue
-        raise where.error(f"{value!r} is none of {', '.join(_type_name(a) for a in inner)}")
+        raise where.error(f"{excerpt(value)} is none of {', '.join(_type_name(a) for a in inner)}")
     if value is None:
         raise where.error(f"required, need {_type_name(tp)}, got null")
     if dataclasses.is_dataclass(tp):
         return _build(tp, value, where)
     if origin is Literal:
         if value not in args:
-            raise where.error(f"{value!r} is not one of {', '.join(map(repr, args))}")
+            raise where.error(f"{excerpt(value)} is not one of {', '.join(map(repr, args))}")
         return value
     if origin is tuple:
         if not isinstance(value, list | tuple):
-            raise where.error(f"need a list, got {type(value).__name__} {value!r}")
+            raise where.error(f"need a list, got {type(value).__name__} {excerpt(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(args[0], v, where.at(i)) for i, v in enumerate(value))
         if len(value) != len(args):
@@ -477,21 +547,29 @@ def _convert(tp: Any, value: Any, where: _Where) -> Any:
         return {str(k): _convert(args[1], v, where.at(str(k))) for k, v in value.items()}
     if tp is bool:
         if not isinstance(value, bool):
-            raise where.error(f"need true or false, got {value!r}")
+            raise where.error(f"need true or false, got {excerpt(value)}")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise where.error(f"need an integer, got {value!r}")
+            raise where.error(f"need an integer, got {excerpt(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise where.error(f"need a number, got {value!r}")
+            raise where.error(f"need a number, got {excerpt(value)}")
         if not math.isfinite(float(value)):
-            raise where.error(f"need a finite number, got {value!r}")
+            raise where.error(f"need a finite number, got {excerpt(value)}")
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise where.error(f"need a string, got {value!r}")
+            raise where.error(f"need a string, got {excerpt(value)}")
+        if len(value) > MAX_STRING_CHARS:
+            raise where.error(f"{len(value)} characters, more than the {MAX_STRING_CHARS} allowed")
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            raise where.error(
+                f"not valid Unicode text (a lone surrogate?): {excerpt(value)}"
+            ) from None
         return value
     raise where.error(f"unsupported field type {_type_name(tp)}")  # a bug in the models
 
@@ -503,9 +581,12 @@ def _build(cls: type, data: Any, where: _Where) -> Any:
     fields = {
         f.name: f for f in dataclasses.fields(cls) if not (cls is Scenario and f.name == "source")
     }
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(str(k) for k in set(data) - set(fields))
     if unknown:
-        raise where.at(unknown[0]).error(f"unknown key (known: {', '.join(sorted(fields))})")
+        key = unknown[0].encode("ascii", "backslashreplace").decode("ascii")
+        raise where.at(key if len(key) <= 40 else key[:37] + "...").error(
+            f"unknown key (known: {', '.join(sorted(fields))})"
+        )
     kwargs = {}
     for name, f in fields.items():
         if name in data:
@@ -540,8 +621,55 @@ def _probability(where: _Where, value: float, *, open_hi: bool = True) -> None:
         raise where.error(f"must be in [0, {'1)' if open_hi else '1]'}, got {value!r}")
 
 
+def _values_at(obj: Any, path: str, where: _Where) -> list[tuple[_Where, Any]]:
+    """The values at a LIMITS path (``[]``: every item), with where each one is."""
+    found = [(where, obj)]
+    for part in path.split("."):
+        each = part.endswith("[]")
+        name = part[:-2] if each else part
+        nxt = []
+        for w, o in found:
+            v = getattr(o, name, None)
+            if v is None:
+                continue
+            if each:
+                nxt.extend((w.at(name).at(i), item) for i, item in enumerate(v))
+            else:
+                nxt.append((w.at(name), v))
+        found = nxt
+    return found
+
+
+def _check_limits(s: Scenario, where: _Where) -> None:
+    """LIMITS, MAX_ITEMS and the names, before any consistency check that could overflow."""
+    import re
+
+    for path, most in MAX_ITEMS.items():
+        for w, v in _values_at(s, path, where):
+            if len(v) > most:
+                raise w.error(f"{len(v)} items, more than the {most} allowed (work-size limit)")
+    for path, lo, hi, why in LIMITS:
+        for w, v in _values_at(s, path, where):
+            for x in v if isinstance(v, tuple) else (v,):
+                if (lo is not None and x < lo) or (lo is None and abs(x) > hi) or x > hi:
+                    bound = f"|value| <= {hi:g}" if lo is None else f"in [{lo:g}, {hi:g}]"
+                    raise w.error(f"must be {bound} ({why}), got {excerpt(x)}")
+    name = re.compile(NAME_PATTERN)
+    checks = [(where.at("name"), s.name)]
+    checks += [(w.at("id"), f.id) for w, f in _values_at(s, "world.fires[]", where)]
+    checks += [(w.at("id"), d.id) for w, d in _values_at(s, "world.distractors[]", where)]
+    checks += [(w.at("name"), v.name) for w, v in _values_at(s, "fleet[]", where)]
+    for w, text in checks:
+        if not name.fullmatch(text):
+            raise w.error(
+                f"{excerpt(text, 40)} is not a name: 1-64 letters, digits, '_', '.' or '-', "
+                "starting with a letter or digit (it names files and folders)"
+            )
+
+
 def validate(s: Scenario, where: _Where) -> None:
     """Ranges and consistency (the types are already checked by the loader)."""
+    _check_limits(s, where)
     _positive(where.at("duration_s"), s.duration_s)
     if s.seed < 0:
         raise where.at("seed").error(f"must be >= 0, got {s.seed}")
@@ -553,20 +681,26 @@ def validate(s: Scenario, where: _Where) -> None:
         _positive(tw.at("relief_m"), t.relief_m, allow_zero=True)
         if not 0.0 < t.roughness < 1.0:
             raise tw.at("roughness").error(f"must be in (0, 1), got {t.roughness}")
+    if t.size_m > 2000.0:
+        raise tw.at("size_m").error(f"at most 2000 m (the confirmer's transits), got {t.size_m}")
     if t.size_m / t.resolution_m > 1000:
         raise tw.at("resolution_m").error(
             f"{t.size_m / t.resolution_m:.0f} samples a side is more than the 1000 allowed"
         )
     if t.source == "jacksboro" and min(t.window_origin_m) < 0:
         raise tw.at("window_origin_m").error(f"must be >= 0, got {list(t.window_origin_m)}")
-    if t.size_m > 2000.0:
-        raise tw.at("size_m").error(f"at most 2000 m (the confirmer's transits), got {t.size_m}")
     if t.source == "file":
         if not t.path:
             raise tw.at("path").error("required when source is 'file'")
         p = resolve(s, t.path)
         if not p.is_file():
             raise tw.at("path").error(f"file not found: {p}")
+        from scenes.terrain import TerrainError, load_dem
+
+        try:  # the file's contents too, before any work (read again when the world is built)
+            load_dem(p, resolution_m=t.resolution_m)
+        except TerrainError as exc:
+            raise tw.at("path").error(str(exc)) from None
     size = t.size_m
 
     def inside(w: _Where, xy, margin: float = 0.0) -> None:
@@ -686,6 +820,12 @@ def validate(s: Scenario, where: _Where) -> None:
         )
     for name in ("spacing_m", "altitude_agl_m", "speed_m_s"):
         _positive(mw.at(name), getattr(m, name))
+    across = (y1 - y0) if m.heading == "x" else (x1 - x0)
+    if across / m.spacing_m > MAX_SEARCH_LINES:
+        raise mw.at("spacing_m").error(
+            f"{m.spacing_m:g} m over {across:g} m is {across / m.spacing_m:.3g} search lines, "
+            f"more than the {MAX_SEARCH_LINES} allowed (work-size limit)"
+        )
     searcher_uv = next(v.sensors.uv for v in s.fleet if v.role == "searcher")
     swath = sweep_width_m(m.altitude_agl_m, searcher_uv)
     if m.spacing_m > swath + 1e-9:

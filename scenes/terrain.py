@@ -183,15 +183,25 @@ def load_dem(
         resolution_m = res if resolution_m is None else resolution_m
     elif ext == ".npy":
         z = _np_load(path)
+        if not isinstance(z, np.ndarray):
+            raise TerrainError(f"{path}: an .npz archive named .npy; rename it")
     elif ext == ".npz":
-        with _np_load(path) as data:
+        data = _np_load(path)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise TerrainError(f"{path}: a single .npy array named .npz; rename it to .npy")
+        with data:
             keys = list(data.files)
             key = "elevation_m" if "elevation_m" in keys else (keys[0] if len(keys) == 1 else None)
             if key is None:
-                raise TerrainError(f"{path}: needs an 'elevation_m' array (found {keys})")
-            z = data[key]
+                raise TerrainError(f"{path}: needs an 'elevation_m' array (found {keys[:10]})")
+            z = _np_member(path, data, key)
             if resolution_m is None and "resolution_m" in keys:
-                resolution_m = float(data["resolution_m"])
+                r = _np_member(path, data, "resolution_m")
+                if r.size != 1 or not np.issubdtype(r.dtype, np.number):
+                    raise TerrainError(
+                        f"{path}: resolution_m must be one number, got {r.dtype} {r.shape}"
+                    )
+                resolution_m = float(r.reshape(-1)[0])
     elif ext == ".png":
         img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if img is None:
@@ -205,17 +215,48 @@ def load_dem(
         raise TerrainError(f"{path}: unsupported DEM format {ext!r} (.npy, .npz, .png, .tif)")
     if resolution_m is None:
         raise TerrainError(f"{path}: resolution_m is not in the file; pass it")
+    z = np.asarray(z)
+    if not (np.issubdtype(z.dtype, np.integer) or np.issubdtype(z.dtype, np.floating)):
+        raise TerrainError(f"{path}: elevations must be numbers, got an array of {z.dtype}")
+    if z.ndim != 2:
+        raise TerrainError(f"{path}: elevations must be a 2D array, got shape {z.shape}")
     try:
-        return Terrain(np.asarray(z, dtype=np.float64), resolution_m, origin_m)
+        return Terrain(z.astype(np.float64), resolution_m, origin_m)
     except TerrainError as exc:
         raise TerrainError(f"{path}: {exc}") from exc
 
 
+MAX_DEM_BYTES = 256 << 20
+"""Largest DEM file read, bytes (a 4096 x 4096 float64 grid is 128 MiB)."""
+
+
 def _np_load(path: Path):
+    """``np.load`` without pickles; every way a file can be unreadable as one TerrainError."""
+    import io
+    import zipfile
+
+    size = path.stat().st_size
+    if size > MAX_DEM_BYTES:
+        raise TerrainError(f"{path}: {size} bytes, more than the {MAX_DEM_BYTES} read")
+    try:  # from memory: np.load leaks its file handle when a zip is corrupt
+        return np.load(io.BytesIO(path.read_bytes()), allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise TerrainError(f"{path}: cannot read as NumPy data ({_short(exc)})") from None
+
+
+def _np_member(path: Path, data, key: str) -> np.ndarray:
+    """One array of an open .npz, a corrupt member (bad CRC, truncated) as a TerrainError."""
+    import zipfile
+
     try:
-        return np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise TerrainError(f"{path}: cannot read ({exc})") from exc
+        return np.asarray(data[key])
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise TerrainError(f"{path}: member {key!r} cannot be read ({_short(exc)})") from None
+
+
+def _short(exc: BaseException) -> str:
+    text = f"{type(exc).__name__}: {exc}"
+    return text if len(text) <= 160 else text[:157] + "..."
 
 
 def _read_geotiff(path: Path) -> tuple[np.ndarray, float]:

@@ -1,0 +1,140 @@
+"""The issue-12 corpus of hostile scenario inputs, kept as regression examples.
+
+Each case once gave a traceback, a hang, a misleading message or was accepted. Each must now
+raise ScenarioError naming the file, the field path and the reason, in a short message.
+"""
+
+import copy
+import zipfile
+
+import numpy as np
+import pytest
+import yaml
+
+from scenarios.runner import bundled
+from scenarios.spec import ScenarioError, load_scenario, scenario_from_dict
+
+
+def _base():
+    return yaml.safe_load(bundled()["paper_field_test"].read_text())
+
+
+def _set(path, value):
+    """An edit that sets a dotted path (``fleet.0.start_m``) in the scenario mapping."""
+
+    def edit(d):
+        node = d
+        parts = path.split(".")
+        for p in parts[:-1]:
+            node = node[int(p)] if p.isdigit() else node.setdefault(p, {})
+        node[int(parts[-1]) if parts[-1].isdigit() else parts[-1]] = value
+
+    return edit
+
+
+CASES = [
+    # numbers without an upper bound once overflowed, stalled or exhausted memory
+    (_set("mission.speed_m_s", 1e308), "mission.speed_m_s", "rotorcraft"),
+    (_set("world.wind_m_s", [1e308, 0]), "world.wind_m_s", "Beaufort"),
+    (_set("world.terrain.relief_m", 1e12), "world.terrain.relief_m", "relief"),
+    (_set("fleet.0.start_m", [100, 90, 1e9]), r"fleet\[0\].start_m", "<= 20000"),
+    (_set("mission.spacing_m", 1e-9), "mission.spacing_m", "search lines"),
+    (_set("fuser.uv_pose_samples", 10**9), "fuser.uv_pose_samples", "work-size"),
+    (_set("world.clutter", {"buildings": 10**7}), "world.clutter.buildings", "work-size"),
+    (
+        _set("world.fires", [{"id": f"f{i}", "position_m": [200, 200]} for i in range(10**4)]),
+        "world.fires",
+        "10000 items",
+    ),
+    (_set("world.fires.0.diameter_m", 1e6), r"world.fires\[0\].diameter_m", "landscape"),
+    (_set("duration_s", 1e9), "duration_s", "a day"),
+    # names that escaped out/ or broke the report
+    (_set("name", "../../../x"), "name", "not a name"),
+    (_set("name", "a" * 10**6), "name", "characters, more than"),
+    (_set("name", "fire\ud800"), "name", "surrogate"),
+    (_set("description", "x\udcff"), "description", "surrogate"),
+    (_set("world.fires.0.id", "a/b"), r"world.fires\[0\].id", "not a name"),
+    (_set("fleet.0.name", ".hidden"), r"fleet\[0\].name", "not a name"),
+    # messages that blamed another field
+    (_set("world.terrain.size_m", 10**6), "world.terrain.size_m", "at most 2000"),
+]
+
+
+@pytest.mark.parametrize(("edit", "path", "reason"), CASES)
+def test_hostile_fields_are_named_in_short_messages(edit, path, reason):
+    data = copy.deepcopy(_base())
+    edit(data)
+    with pytest.raises(ScenarioError, match=rf"^bad\.yaml: {path}: .*{reason}") as exc:
+        scenario_from_dict(data, source="bad.yaml")
+    assert len(str(exc.value)) < 400  # never an echo of the input
+
+
+def test_unknown_keys_of_mixed_types_are_named(tmp_path):
+    data = _base()
+    data["world"][5] = 1  # a number as a key: once failed in sorted()
+    data["world"]["zz"] = 2
+    with pytest.raises(ScenarioError, match=r"world\.5: unknown key"):
+        scenario_from_dict(data, source="bad.yaml")
+
+
+def _scenario_with_dem(tmp_path, name, writer):
+    dem = tmp_path / name
+    writer(dem)
+    data = _base()
+    data["world"]["terrain"] = {"source": "file", "path": name, "size_m": 400, "resolution_m": 2}
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def _npy_as_npz(p):
+    with open(p, "wb") as f:
+        np.save(f, np.zeros((201, 201)))
+
+
+def _corrupt_zip(p):
+    p.write_bytes(b"PK\x03\x04" + b"\x00" * 40)
+
+
+def _bad_crc(p):
+    np.savez(p.with_suffix(".tmp.npz"), elevation_m=np.arange(201 * 201.0).reshape(201, 201))
+    raw = bytearray(p.with_suffix(".tmp.npz").read_bytes())
+    with zipfile.ZipFile(p.with_suffix(".tmp.npz")) as z:
+        info = z.getinfo("elevation_m.npy")
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 200
+    raw[start] ^= 0xFF  # one data byte flipped: the member's CRC no longer matches
+    p.write_bytes(bytes(raw))
+    p.with_suffix(".tmp.npz").unlink()
+
+
+def _strings(p):
+    np.savez(p, elevation_m=np.array([["a"] * 201] * 201))
+
+
+def _npz_as_npy(p):
+    with open(p, "wb") as f:
+        np.savez(f, elevation_m=np.zeros((201, 201)))
+
+
+@pytest.mark.parametrize(
+    ("name", "writer", "reason"),
+    [
+        ("dem.npz", _npy_as_npz, "single .npy array named .npz"),
+        ("dem.npz", _corrupt_zip, "cannot read"),
+        ("dem.npz", _bad_crc, "cannot be read"),
+        ("dem.npz", _strings, "must be numbers"),
+        ("dem.npy", _npz_as_npy, "archive named .npy"),
+    ],
+)
+def test_unreadable_dems_are_named_as_the_terrain_path(tmp_path, name, writer, reason):
+    path = _scenario_with_dem(tmp_path, name, writer)
+    with pytest.raises(ScenarioError, match=rf"world\.terrain\.path: .*{reason}") as exc:
+        load_scenario(path)
+    assert len(str(exc.value)) < 500
+
+
+def test_a_good_dem_file_loads(tmp_path):
+    path = _scenario_with_dem(
+        tmp_path, "dem.npz", lambda p: np.savez(p, elevation_m=np.zeros((201, 201)))
+    )
+    assert load_scenario(path).world.terrain.source == "file"
