@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -30,6 +31,35 @@ def _demo(args: argparse.Namespace) -> int:
 
 _BENCH_TARGETS = ("fusion", "scenes", "sensors", "scenario")
 
+MAX_SEED = 2**63 - 1
+"""Largest seed accepted (NumPy's SeedSequence takes any non-negative integer; int64 keeps
+seeds printable and storable everywhere)."""
+
+
+def _number_in(kind: type, lo: float, hi: float):
+    """An argparse ``type``: a finite ``kind`` (int or float) in [lo, hi], else exit 2."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except (ValueError, OverflowError):
+            shown = text if len(text) <= 30 else text[:27] + "..."
+            raise argparse.ArgumentTypeError(
+                f"need {'an integer' if kind is int else 'a number'}, got {shown!r}"
+            ) from None
+        if not (math.isfinite(value) and lo <= value <= hi):
+            fmt = (lambda v: str(int(v))) if kind is int else (lambda v: f"{v:g}")
+            raise argparse.ArgumentTypeError(
+                f"need a value in [{fmt(lo)}, {fmt(hi)}], got {fmt(value)}"
+            )
+        return value
+
+    parse.__name__ = kind.__name__
+    return parse
+
+
+_SEED = _number_in(int, 0, MAX_SEED)
+
 
 def _progress(quiet: bool):
     """A one-line progress bar on stderr (None when quiet)."""
@@ -53,18 +83,39 @@ def _progress(quiet: bool):
     return show
 
 
+MAX_SNAPSHOTS = 100
+"""Most extra grid snapshots a run may ask for (each is a figure in the report)."""
+
+
+def _snapshot_times(text: str, duration_s: float) -> tuple[float, ...]:
+    """``--snapshots T1,T2``: finite times in [0, the scenario's duration], at most 100."""
+    from scenarios.spec import ScenarioError
+
+    items = [v for v in text.split(",") if v.strip()]
+    if len(items) > MAX_SNAPSHOTS:
+        raise ScenarioError(f"--snapshots: {len(items)} times, more than {MAX_SNAPSHOTS}")
+    times = []
+    for v in items:
+        try:
+            t = float(v)
+        except ValueError:
+            shown = v if len(v) <= 30 else v[:27] + "..."
+            raise ScenarioError(f"--snapshots: need numbers T1,T2,..., got {shown!r}") from None
+        if not (math.isfinite(t) and 0.0 <= t <= duration_s):
+            raise ScenarioError(
+                f"--snapshots: {t:g} s is not a time in the run [0, {duration_s:g}] s"
+            )
+        times.append(t)
+    return tuple(times)
+
+
 def _run(args: argparse.Namespace) -> int:
     from scenarios.output import claim_output
     from scenarios.runner import prepare, run_scenario
-    from scenarios.spec import ScenarioError
 
     s = prepare(args.scenario, seed=args.seed, quick=args.quick)
     out = Path(args.out or f"out/{s.name}")
-    try:
-        snapshots = tuple(float(v) for v in (args.snapshots or "").split(",") if v)
-    except ValueError:
-        msg = f"--snapshots: need numbers T1,T2,..., got {args.snapshots!r}"
-        raise ScenarioError(msg) from None
+    snapshots = _snapshot_times(args.snapshots or "", s.duration_s)
     with claim_output(out, "run") as claim:
         metrics, failures = run_scenario(
             s,
@@ -144,9 +195,17 @@ def _dask_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="quick mode for every run")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
     p.add_argument(
-        "--workers", type=int, default=2, help="local cluster worker processes (default: 2)"
+        "--workers",
+        type=_number_in(int, 1, 256),
+        default=2,
+        help="local cluster worker processes (default: 2)",
     )
-    p.add_argument("--retries", type=int, default=1, help="retries of a failed run (default: 1)")
+    p.add_argument(
+        "--retries",
+        type=_number_in(int, 0, 10),
+        default=1,
+        help="retries of a failed run, 0 to 10 (default: 1)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress messages")
 
 
@@ -379,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="out/demo",
         help="output folder for report.json, grid PNGs and grid.npz (default: out/demo)",
     )
-    demo.add_argument("--seed", type=int, default=7, help="master random seed (default: 7)")
+    demo.add_argument("--seed", type=_SEED, default=7, help="master random seed (default: 7)")
     demo.set_defaults(func=_demo)
     cal = sub.add_parser(
         "calibrate",
@@ -388,8 +447,12 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument(
         "--out", default="out/calibration", help="output folder (default: %(default)s)"
     )
-    cal.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    cal.add_argument("--views", type=int, help="camera views (UV readings: twice as many)")
+    cal.add_argument("--seed", type=_SEED, default=0, help="random seed (default: 0)")
+    cal.add_argument(
+        "--views",
+        type=_number_in(int, 1, 100_000),
+        help="camera views, 1 to 100000 (UV readings: twice as many)",
+    )
     cal.add_argument("--quick", action="store_true", help="one world, a few views (a smoke test)")
     cal.add_argument("--quiet", action="store_true", help="no progress messages")
     cal.set_defaults(func=_calibrate)
@@ -406,12 +469,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="scenario: the scenario timed (default: %(default)s, at its default settings)",
     )
     bench.add_argument("--json", metavar="PATH", help="also write the JSON to PATH")
-    bench.add_argument("--repeats", type=int, default=30, help="timed repetitions (default: 30)")
+    bench.add_argument(
+        "--repeats",
+        type=_number_in(int, 1, 10_000),
+        default=30,
+        help="timed repetitions, 1 to 10000 (default: 30)",
+    )
     bench.add_argument(
         "--large",
-        type=int,
+        type=_number_in(int, 16, 5_000),
         default=2000,
-        help="fusion: side of the large grid in cells (default: 2000)",
+        help="fusion: side of the large grid in cells, 16 to 5000 (default: 2000)",
     )
     bench.add_argument(
         "--gl",
@@ -420,7 +488,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument(
         "--step-seconds",
-        type=float,
+        type=_number_in(float, 0.1, 3600.0),
         default=20.0,
         help="scenes: simulated seconds timed for step_rate_hz (default: 20)",
     )
@@ -432,7 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("scenario", help="a bundled scenario's name (firebench list) or a YAML file")
     run.add_argument("--out", help="output folder (default: out/<scenario name>)")
-    run.add_argument("--seed", type=int, help="master seed (default: the scenario's)")
+    run.add_argument("--seed", type=_SEED, help="master seed (default: the scenario's)")
     run.add_argument("--quick", action="store_true", help="apply the scenario's quick overrides")
     run.add_argument("--segmenter", metavar="MODULE:NAME", help="segmenter import path")
     run.add_argument("--fuser", metavar="MODULE:NAME", help="fuser import path")
@@ -506,13 +574,18 @@ def build_parser() -> argparse.ArgumentParser:
     side.add_argument("--synthetic", metavar="DIR", help="an exported dataset/ folder instead")
     rc.add_argument("--quick", action="store_true", help="the scenario's quick mode")
     rc.add_argument(
-        "--fps", type=float, help="frame rate of clips without clip.json (frames per second)"
+        "--fps",
+        type=_number_in(float, 0.01, 10_000.0),
+        help="frame rate of clips without clip.json (frames per second)",
     )
     rc.add_argument("--segmenter", metavar="MODULE:NAME", help="segmenter under test")
     rc.add_argument(
-        "--ir-fire-class", type=int, default=1, help="YOLO class of fire in ir/labels (default 1)"
+        "--ir-fire-class",
+        type=_number_in(int, 0, 10_000),
+        default=1,
+        help="YOLO class of fire in ir/labels (default 1)",
     )
-    rc.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    rc.add_argument("--seed", type=_SEED, default=0, help="bootstrap seed (default 0)")
     rc.add_argument("--out", default="out/realcheck", help="output folder (default out/realcheck)")
     rc.set_defaults(func=_realcheck)
     return parser
@@ -598,9 +671,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     from scenarios.strict_yaml import excerpt
 
     args = build_parser().parse_args(argv)
-    if getattr(args, "repeats", 1) < 1:
-        print("firebench bench: --repeats must be >= 1", file=sys.stderr)
-        return EXIT_BAD_INPUT
     command = f"firebench {args.command}"
 
     def on_term(signum, frame):

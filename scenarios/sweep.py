@@ -49,20 +49,40 @@ SWEEP_METRICS = (
 _BINARY = {"expectations.met"}
 
 
+MAX_SEEDS = 100_000
+"""Most seeds in one campaign (a work-size limit)."""
+
+
 def parse_seeds(text: str) -> list[int]:
     """``"0:100"`` (start inclusive, stop exclusive), ``"3"`` or ``"1,4,9"`` to seeds."""
+    shown = text if len(text) <= 40 else text[:37] + "..."
+    bad = ScenarioError(f"--seeds: need START:STOP or a comma list, got {shown!r}")
+    items = text.split(":") if ":" in text else text.split(",")
+    if ":" in text and len(items) != 2:
+        raise bad
+    if len(items) > MAX_SEEDS or any(len(v.strip()) > 19 for v in items):
+        raise ScenarioError(
+            f"--seeds: more than the {MAX_SEEDS} seeds of one campaign, or a "
+            f"seed above 2**63 - 1: {shown!r}"
+        )
     try:
-        if ":" in text:
-            a, b = text.split(":")
-            seeds = list(range(int(a), int(b)))
-        else:
-            seeds = [int(v) for v in text.split(",")]
+        values = [int(v) for v in items]
     except ValueError:
-        raise ScenarioError(f"--seeds: need START:STOP or a comma list, got {text!r}") from None
-    if not seeds or min(seeds) < 0:
-        raise ScenarioError(f"--seeds: need at least one seed >= 0, got {text!r}")
+        raise bad from None
+    if ":" in text:
+        if values[1] - values[0] > MAX_SEEDS:
+            raise ScenarioError(
+                f"--seeds: {values[1] - values[0]} seeds, more than the {MAX_SEEDS} of one campaign"
+            )
+        seeds = list(range(values[0], values[1]))
+    else:
+        seeds = values
+    if not seeds:
+        raise ScenarioError(f"--seeds: {shown!r} holds no seed (START:STOP needs STOP > START)")
+    if min(seeds) < 0:
+        raise ScenarioError(f"--seeds: seeds must be >= 0, got {shown!r}")
     if len(set(seeds)) != len(seeds):
-        raise ScenarioError(f"--seeds: a seed listed twice is not an independent run: {text!r}")
+        raise ScenarioError(f"--seeds: a seed listed twice is not an independent run: {shown!r}")
     return seeds
 
 

@@ -138,3 +138,47 @@ def test_a_good_dem_file_loads(tmp_path):
         tmp_path, "dem.npz", lambda p: np.savez(p, elevation_m=np.zeros((201, 201)))
     )
     assert load_scenario(path).world.terrain.source == "file"
+
+
+# ------------------------------------------------------------------- command-line options
+
+OPTION_CASES = [
+    (["demo", "--seed", "-1"], "--seed"),
+    (["calibrate", "--seed", "-1"], "--seed"),
+    (["calibrate", "--views", "0"], "--views"),
+    (["calibrate", "--views", "-5"], "--views"),
+    (["bench", "fusion", "--large", "-5"], "--large"),
+    (["bench", "fusion", "--repeats", "0"], "--repeats"),
+    (["sweep", "lossy_network", "--workers", "0"], "--workers"),
+    (["run", "lossy_network", "--seed", "9" * 5000], "--seed"),
+]
+
+
+@pytest.mark.parametrize(("argv", "option"), OPTION_CASES)
+def test_out_of_range_options_exit_2_naming_the_option(argv, option, capsys):
+    from scenarios.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {option}" in err and "Traceback" not in err and len(err) < 1000
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["sweep", "lossy_network", "--seeds", "0:10000000000"], "more than the 100000"),
+        (["sweep", "lossy_network", "--seeds", "3:1"], "holds no seed"),
+        (["sweep", "lossy_network", "--param", "mission.spacing_m=[1"], "not valid YAML"),
+        (["run", "lossy_network", "--snapshots", "nan,inf"], "not a time in the run"),
+        (["run", "lossy_network", "--snapshots", "1,x"], "need numbers"),
+    ],
+)
+def test_bad_option_values_exit_2_with_one_line(argv, words, tmp_path, capsys):
+    from scenarios.cli import main
+
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
