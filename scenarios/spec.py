@@ -868,6 +868,14 @@ def validate(s: Scenario, where: _Where) -> None:
         _positive(uw.at("spread").at("rate_of_spread_m_s"), u.spread.rate_of_spread_m_s)
     if u.calibration is not None and not resolve(s, u.calibration).is_file():
         raise uw.at("calibration").error(f"file not found: {resolve(s, u.calibration)}")
+    if u.calibration is not None:
+        from sensors.calibration import load_calibration
+        from sensors.errors import SensorError
+
+        try:  # its contents too, before any work
+            load_calibration(resolve(s, u.calibration))
+        except SensorError as exc:
+            raise uw.at("calibration").error(str(exc)) from None
     for name in ("fuser", "segmenter"):
         path = getattr(u, name)
         if path is not None and (path.count(":") != 1 or not all(path.split(":"))):

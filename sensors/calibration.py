@@ -256,25 +256,64 @@ def save_calibration(calibration: Calibration, path: str | Path) -> None:
 _REQUIRED = ("p_d", "p_f", "p_d_ci", "p_f_ci", "n", "pixel")
 
 
+def _short(value: object) -> str:
+    """A value for a message, cut to 60 characters."""
+    if isinstance(value, dict | list):
+        return f"<{type(value).__name__} of {len(value)} items>"
+    text = repr(value).encode("ascii", "backslashreplace").decode("ascii")
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _probability(path: Path, key: str, value: object) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise SensorError(f"{path}: {key} must be a probability, got {value!r}") from None
+    """A JSON number in [0, 1]: ``true`` and ``"0.05"`` are not probabilities."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SensorError(f"{path}: {key} must be a number in [0, 1], got {_short(value)}")
+    v = float(value)
     if not (0.0 <= v <= 1.0):
         raise SensorError(f"{path}: {key} must lie in [0, 1], got {v!r}")
     return v
+
+
+def _count(path: Path, key: str, value: object, *, positive: bool = False) -> int:
+    """A JSON integer >= 0 (> 0 when ``positive``)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < int(positive):
+        need = "a positive integer" if positive else "an integer >= 0"
+        raise SensorError(f"{path}: {key} must be {need}, got {_short(value)}")
+    return value
+
+
+IR_COUNTS_MAX = 2**14 - 1
+"""The IR camera's largest count (its 14-bit output, ``sensors.infrared``); kept here so that
+reading a calibration needs no camera model (and no OpenGL)."""
+
+MAX_CALIBRATION_BYTES = 16 << 20
+"""Largest calibration.json read (the bundled ones are a few kB)."""
 
 
 def load_calibration(path: str | Path) -> Calibration:
     """Read and validate ``calibration.json``; errors name the file and the key."""
     path = Path(path)
     try:
-        doc = json.loads(path.read_text())
+        if path.stat().st_size > MAX_CALIBRATION_BYTES:
+            raise SensorError(f"{path}: more than {MAX_CALIBRATION_BYTES} bytes")
+        doc = json.loads(path.read_bytes().decode("utf-8"), object_pairs_hook=_unique_keys(path))
     except FileNotFoundError:
         raise SensorError(f"{path}: calibration file not found") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise SensorError(f"{path}: not a readable JSON calibration ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise SensorError(
+            f"{path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
+            f"{exc.start}); JSON files are UTF-8"
+        ) from None
+    except (OSError, RecursionError) as exc:
+        raise SensorError(f"{path}: cannot read ({type(exc).__name__})") from None
+    except json.JSONDecodeError as exc:
+        raise SensorError(
+            f"{path}: not valid JSON: line {exc.lineno}, column {exc.colno}: {exc.msg}"
+        ) from None
+    except SensorError:
+        raise
+    except ValueError as exc:  # an integer too long to parse
+        raise SensorError(f"{path}: not a readable JSON calibration ({_short(str(exc))})") from None
     if not isinstance(doc, dict):
         raise SensorError(f"{path}: top level must be an object with keys {SENSORS}")
     out = {}
@@ -297,9 +336,15 @@ def load_calibration(path: str | Path) -> Calibration:
             if lo > hi:
                 raise SensorError(f"{path}: {name}.{key} has low > high")
             cis.append((lo, hi))
-        n = entry["n"]
-        if not (isinstance(n, int) and not isinstance(n, bool) and n > 0):
-            raise SensorError(f"{path}: {name}.n must be a positive integer, got {n!r}")
+        n = _count(path, f"{name}.n", entry["n"], positive=True)
+        n_fire = _count(path, f"{name}.n_fire", entry.get("n_fire", 0))
+        n_clear = _count(path, f"{name}.n_clear", entry.get("n_clear", 0))
+        for key in ("range", "operating_curve"):
+            if entry.get(key) is not None and not isinstance(entry[key], dict | list):
+                raise SensorError(
+                    f"{path}: {name}.{key} must be an object, a list or null, got "
+                    f"{_short(entry[key])}"
+                )
         pixel = entry["pixel"]
         if pixel is not None:
             if not isinstance(pixel, dict):
@@ -313,13 +358,38 @@ def load_calibration(path: str | Path) -> Calibration:
             p_d_ci=cis[0],
             p_f_ci=cis[1],
             n=n,
-            n_fire=int(entry.get("n_fire", 0)),
-            n_clear=int(entry.get("n_clear", 0)),
+            n_fire=n_fire,
+            n_clear=n_clear,
             pixel=entry["pixel"],
             range=entry.get("range"),
             operating_curve=entry.get("operating_curve"),
         )
     unknown = set(doc) - set(SENSORS) - {"meta"}
     if unknown:
-        raise SensorError(f"{path}: unknown keys {sorted(unknown)} (sensors are {SENSORS})")
-    return Calibration(out["uv"], out["ir"], out["visual"], doc.get("meta", {}))
+        shown = ", ".join(_short(k) for k in sorted(unknown)[:5])
+        raise SensorError(f"{path}: unknown keys {shown} (sensors are {SENSORS})")
+    meta = doc.get("meta", {})
+    if not isinstance(meta, dict):
+        raise SensorError(f"{path}: meta must be an object, got {_short(meta)}")
+    thr = meta.get("ir_threshold_counts")
+    if thr is not None:
+        if isinstance(thr, bool) or not isinstance(thr, int) or not 0 <= thr <= IR_COUNTS_MAX:
+            raise SensorError(
+                f"{path}: meta.ir_threshold_counts must be null or an integer in "
+                f"[0, {IR_COUNTS_MAX}] (the IR camera's counts), got {_short(thr)}"
+            )
+    return Calibration(out["uv"], out["ir"], out["visual"], meta)
+
+
+def _unique_keys(path: Path):
+    """A JSON ``object_pairs_hook`` that refuses a key given twice (JSON keeps the last)."""
+
+    def hook(pairs: list[tuple[str, object]]) -> dict:
+        out: dict = {}
+        for k, v in pairs:
+            if k in out:
+                raise SensorError(f"{path}: key {_short(k)} appears twice in one object")
+            out[k] = v
+        return out
+
+    return hook

@@ -182,3 +182,13 @@ def test_bad_option_values_exit_2_with_one_line(argv, words, tmp_path, capsys):
     err = capsys.readouterr().err
     assert words in err and "Traceback" not in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_a_bad_calibration_file_is_named_as_fuser_calibration(tmp_path):
+    (tmp_path / "cal.json").write_text('{"uv": {"p_d": true}}')
+    data = _base()
+    data["fuser"]["calibration"] = "cal.json"
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError, match=r"s\.yaml: fuser\.calibration: .*cal\.json: "):
+        load_scenario(path)

@@ -96,7 +96,7 @@ def test_file_round_trip_and_errors(tmp_path):
     with pytest.raises(SensorError, match="not found"):
         load_calibration(tmp_path / "none.json")
     (tmp_path / "d.json").write_text("{")
-    with pytest.raises(SensorError, match="not a readable JSON"):
+    with pytest.raises(SensorError, match="not valid JSON: line 1"):
         load_calibration(tmp_path / "d.json")
 
 
@@ -119,3 +119,61 @@ def test_empty_class_and_loose_files_are_refused(tmp_path):
         bad.write_text(json.dumps(doc))
         with pytest.raises(SensorError, match=message):
             load_calibration(bad)
+
+
+def _saved(tmp_path):
+    c = _tally().calibration()
+    path = tmp_path / "calibration.json"
+    save_calibration(Calibration(c, c, c, {"ir_threshold_counts": 4786}), path)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda d: d.update(meta=5), r"meta must be an object, got 5"),
+        (lambda d: d["ir"].update(n_fire="many"), r"ir\.n_fire must be an integer >= 0"),
+        (lambda d: d["ir"].update(n_clear=-3), r"ir\.n_clear must be an integer >= 0"),
+        (lambda d: d["meta"].update(ir_threshold_counts="high"), r"ir_threshold_counts must be"),
+        (lambda d: d["meta"].update(ir_threshold_counts=-5), r"ir_threshold_counts must be"),
+        (lambda d: d["meta"].update(ir_threshold_counts=10**6), r"\[0, 16383\]"),
+        (lambda d: d["uv"].update(p_d=True), r"uv\.p_d must be a number in \[0, 1\], got True"),
+        (
+            lambda d: d["uv"].update(p_f="0.05"),
+            r"uv\.p_f must be a number in \[0, 1\], got '0\.05'",
+        ),
+        (lambda d: d["ir"].update(range=7), r"ir\.range must be an object"),
+    ],
+)
+def test_hostile_calibration_values_are_named(tmp_path, mutate, message):
+    doc = json.loads(_saved(tmp_path).read_text())
+    mutate(doc)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    with pytest.raises(SensorError, match=message):
+        load_calibration(bad)
+
+
+@pytest.mark.parametrize(
+    ("raw", "message"),
+    [
+        ('{"uv": 1}'.encode("utf-16"), "not UTF-8"),
+        ('{"meta": {"note": "é"}}'.encode("latin-1"), "not UTF-8 text"),
+        (b'{"a": 1, "a": 2}', "appears twice"),
+        (b"[" * 100_000 + b"]" * 100_000, "cannot read"),
+        (b'{"n": ' + b"9" * 5000 + b"}", "not a readable JSON"),
+    ],
+)
+def test_calibration_bytes_that_are_not_a_json_document_are_named(tmp_path, raw, message):
+    bad = tmp_path / "bad.json"
+    bad.write_bytes(raw)
+    with pytest.raises(SensorError, match=message) as exc:
+        load_calibration(bad)
+    assert len(str(exc.value)) < 300
+
+
+def test_the_counts_bound_is_the_ir_cameras():
+    from sensors.calibration import IR_COUNTS_MAX
+    from sensors.infrared import _COUNTS_MAX
+
+    assert IR_COUNTS_MAX == _COUNTS_MAX
