@@ -50,7 +50,14 @@ import cv2
 import numpy as np
 
 from fusion import CameraReading, FireSensorReading, GridGeometry, PinholeCamera, Pose
-from scenarios.plugins import Fuser, GridFuser, Segmenter, ThresholdSegmenter, load_plugin
+from scenarios.plugins import (
+    Fuser,
+    GridFuser,
+    Segmenter,
+    ThresholdSegmenter,
+    construct_plugin,
+    load_plugin,
+)
 from scenarios.sensor_models import fusion_models
 from scenarios.spec import TICK_S, Scenario, ScenarioError, resolve
 from scenes import (
@@ -365,9 +372,13 @@ def make_segmenter(s: Scenario | None, segmenter: str | None = None) -> Segmente
         seg_cls = load_plugin(segmenter, Segmenter) if segmenter else ThresholdSegmenter
         cal = load_calibration(REFERENCE_CALIBRATION) if REFERENCE_CALIBRATION.is_file() else None
         thr = None if cal is None else cal.meta.get("ir_threshold_counts")
-        return seg_cls(ir_threshold_counts=None if thr is None else int(thr))
+        return construct_plugin(
+            seg_cls, segmenter, ir_threshold_counts=None if thr is None else int(thr)
+        )
     seg_cls, _ = plugin_classes(s, segmenter, None)
-    return seg_cls(ir_threshold_counts=_segmenter_threshold(s))
+    return construct_plugin(
+        seg_cls, segmenter or s.fuser.segmenter, ir_threshold_counts=_segmenter_threshold(s)
+    )
 
 
 def make_plugins(
@@ -393,7 +404,9 @@ def make_plugins(
     _, fus_cls = plugin_classes(s, None, fuser)
     seg = make_segmenter(s, segmenter)
     rng = rng if rng is not None else np.random.default_rng([s.seed, 5])
-    fus = fus_cls(geometry=geometry, spec=s.fuser, models=models, rng=rng)
+    fus = construct_plugin(
+        fus_cls, fuser or s.fuser.fuser, geometry=geometry, spec=s.fuser, models=models, rng=rng
+    )
     return seg, fus, models
 
 

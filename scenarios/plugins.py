@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -217,25 +218,74 @@ def _retimed(reading: Any, time_s: float) -> Any:
     return dataclasses.replace(reading, time_s=time_s)
 
 
+_INIT_KEYWORDS = {
+    Segmenter: ("ir_threshold_counts",),
+    Fuser: ("geometry", "spec", "models", "rng"),
+}
+"""The keywords the mission constructs each kind of plugin with."""
+
+
 def load_plugin(path: str, protocol: type) -> type:
     """Import ``package.module:Name`` and check it implements ``protocol``.
+
+    Checked before any work: the path's form (absolute, dotted identifiers), the import
+    (a module that raises or does not parse is named with the exception), the class, its
+    methods, and that its constructor accepts the keywords the mission passes.
 
     Raises:
         PluginError: naming the path and what is wrong.
     """
+    shown = repr(path) if not isinstance(path, str) or len(path) <= 80 else repr(path[:77] + "...")
     if not isinstance(path, str) or path.count(":") != 1:
-        raise PluginError(f"{path!r}: need an import path 'package.module:Name'")
+        raise PluginError(f"{shown}: need an import path 'package.module:Name'")
     module_name, name = path.split(":")
+    parts = module_name.split(".")
+    if not module_name or not all(p.isidentifier() for p in parts) or not name.isidentifier():
+        raise PluginError(
+            f"{shown}: need an absolute import path 'package.module:Name' (dotted Python "
+            "names; no relative '.module', no empty part)"
+        )
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
         raise PluginError(f"{path}: cannot import {module_name!r}: {exc}") from None
+    except SyntaxError as exc:
+        raise PluginError(
+            f"{path}: {module_name!r} does not parse: {exc.filename}:{exc.lineno}: {exc.msg}"
+        ) from None
+    except Exception as exc:  # the plugin module's own code raised while importing
+        raise PluginError(
+            f"{path}: importing {module_name!r} raised {type(exc).__name__}: {str(exc)[:200]}"
+        ) from None
     cls = getattr(module, name, None)
     if cls is None:
         raise PluginError(f"{path}: module {module_name!r} has no {name!r}")
+    if not isinstance(cls, type):
+        raise PluginError(f"{path}: {name} is a {type(cls).__name__}, not a class")
     missing = [m for m in _METHODS[protocol] if not callable(getattr(cls, m, None))]
     if missing:
         raise PluginError(
             f"{path}: {name} does not implement {protocol.__name__}: missing {', '.join(missing)}"
         )
+    keywords = _INIT_KEYWORDS[protocol]
+    try:
+        inspect.signature(cls).bind(**dict.fromkeys(keywords))
+    except TypeError as exc:
+        raise PluginError(
+            f"{path}: {name}'s constructor must accept the keywords {', '.join(keywords)} ({exc})"
+        ) from None
+    except ValueError:  # no signature to inspect (a builtin): checked when constructed
+        pass
     return cls
+
+
+def construct_plugin(cls: type, path: str | None, **kwargs: Any) -> Any:
+    """``cls(**kwargs)``, a plugin constructor that raises named as the plugin's fault."""
+    try:
+        return cls(**kwargs)
+    except Exception as exc:
+        if path is None:  # a bundled class: a defect of firebench's, not the user's input
+            raise
+        raise PluginError(
+            f"{path}: constructing {cls.__name__} raised {type(exc).__name__}: {str(exc)[:200]}"
+        ) from None

@@ -1,5 +1,7 @@
 """Plugins: import paths, protocol checks, and the bundled implementations satisfy them."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -15,6 +17,8 @@ from scenarios.plugins import (
 )
 from scenarios.runner import prepare
 from sensors.calibration import load_calibration
+
+_COUNTER = itertools.count()  # a fresh module name per hostile plugin
 
 
 def test_bundled_implementations_load_by_path():
@@ -120,3 +124,48 @@ def test_visual_warm_up_frames_are_exactly_the_empty_ones():
         assert found == [False] * 5 + [True] * 7
     still = seg.segment_still(img)
     assert still[24, 32] and not still[0, 0]  # the colour rule alone, no history needed
+
+
+@pytest.mark.parametrize(
+    ("source", "path", "message"),
+    [
+        (None, ":X", "absolute import path"),
+        (None, ".rel:X", "absolute import path"),
+        (None, "a..b:X", "absolute import path"),
+        (None, "pkg:not a name", "absolute import path"),
+        ("raise RuntimeError('no licence')\n", "{m}:S", "raised RuntimeError: no licence"),
+        ("def f(:\n", "{m}:S", "does not parse"),
+        ("S = 5\n", "{m}:S", "not a class"),
+        (
+            "class S:\n    def __init__(self, colour):\n        pass\n"
+            "    def segment_ir(self, c): pass\n    def segment_visual(self, r): pass\n"
+            "    def reset(self): pass\n",
+            "{m}:S",
+            "constructor must accept the keywords ir_threshold_counts",
+        ),
+    ],
+)
+def test_hostile_plugins_are_named_before_any_work(tmp_path, monkeypatch, source, path, message):
+    import sys
+
+    name = f"firebench_hostile_{next(_COUNTER)}"
+    if source is not None:
+        (tmp_path / f"{name}.py").write_text(source)
+        monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(PluginError, match=message) as exc:
+        load_plugin(path.format(m=name), Segmenter)
+    assert len(str(exc.value)) < 400
+    sys.modules.pop(name, None)
+
+
+def test_a_constructor_that_raises_is_the_plugins_fault(tmp_path, monkeypatch):
+    from scenarios.plugins import construct_plugin
+
+    class Broken:
+        def __init__(self, ir_threshold_counts=None):
+            raise KeyError("weights.bin")
+
+    with pytest.raises(PluginError, match=r"my\.mod:Broken: constructing Broken raised KeyError"):
+        construct_plugin(Broken, "my.mod:Broken", ir_threshold_counts=None)
+    with pytest.raises(KeyError):  # a bundled class's failure is firebench's own defect
+        construct_plugin(Broken, None, ir_threshold_counts=None)
