@@ -214,7 +214,34 @@ def build_scenario_world(s: Scenario):
     except ScenarioError:
         raise
     except ValueError as exc:  # WorldError, TerrainError, FireError, ... name the field
-        raise ScenarioError(f"{s.source or s.name}: world: {exc}") from exc
+        raise ScenarioError(f"{s.source or s.name}: {scenario_field_names(str(exc))}") from exc
+
+
+# scenes' configuration names -> the scenario file's (scenes names its own fields; a user
+# reads the error against their YAML)
+_FIELD_NAMES = (
+    (r"world\.vehicles\[(\d+)\]", r"fleet[\1]"),
+    (r"world\.fires\[(\d+)\] \([^)]*\)", r"world.fires[\1]"),
+    (r"world\.distractors\[(\d+)\] \([^)]*\)", r"world.distractors[\1]"),
+    (r"\.fire_id\b", ".id"),
+    (r"\.distractor_id\b", ".id"),
+    (r"\.centre_xy_m\b", ".position_m"),
+    (r"\bfire ('[^']*')\.", r"world.fires (id \1)."),
+)
+
+
+def scenario_field_names(message: str) -> str:
+    """A scenes error message in the scenario file's field names.
+
+    ``fleet[0]``, not ``world.vehicles[0]``; prefixed ``world:`` when it names no field.
+    """
+    import re
+
+    for pattern, repl in _FIELD_NAMES:
+        message = re.sub(pattern, repl, message)
+    if not re.match(r"(world|fleet|mission|fuser|network)[.\[ ]", message):
+        message = f"world: {message}"
+    return message
 
 
 def grid_geometry(s: Scenario, world) -> GridGeometry:

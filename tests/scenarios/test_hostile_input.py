@@ -192,3 +192,16 @@ def test_a_bad_calibration_file_is_named_as_fuser_calibration(tmp_path):
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(ScenarioError, match=r"s\.yaml: fuser\.calibration: .*cal\.json: "):
         load_scenario(path)
+
+
+def test_scenes_errors_are_reported_in_the_scenario_files_names():
+    from scenarios.mission import scenario_field_names as names
+
+    assert names("world.vehicles[1].start_m: need three") == "fleet[1].start_m: need three"
+    assert names("world.fires[0] ('shrub').centre_xy_m: (1, 2) lies outside") == (
+        "world.fires[0].position_m: (1, 2) lies outside"
+    )
+    assert names("world.distractors[2].distractor_id: duplicate") == (
+        "world.distractors[2].id: duplicate"
+    )
+    assert names("the DEM is flat") == "world: the DEM is flat"
