@@ -497,10 +497,21 @@ class _Where:
     def at(self, key: str | int) -> _Where:
         if isinstance(key, int):
             return _Where(self.file, f"{self.path}[{key}]")
+        key = _printable(str(key))
         return _Where(self.file, f"{self.path}.{key}" if self.path else key)
 
     def error(self, reason: str) -> ScenarioError:
         return ScenarioError(f"{self.file}: {self.path or '<top level>'}: {reason}")
+
+
+def _printable(key: str, limit: int = 40) -> str:
+    """A mapping key as it may appear in a message: ASCII, no control characters, cut short."""
+    text = "".join(
+        c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+        for c in key[: limit * 2]
+    )
+    text = text.encode("ascii", "backslashreplace").decode("ascii")
+    return text if len(text) <= limit and len(key) <= limit * 2 else text[: limit - 3] + "..."
 
 
 def _type_name(tp: Any) -> str:
@@ -583,10 +594,7 @@ def _build(cls: type, data: Any, where: _Where) -> Any:
     }
     unknown = sorted(str(k) for k in set(data) - set(fields))
     if unknown:
-        key = unknown[0].encode("ascii", "backslashreplace").decode("ascii")
-        raise where.at(key if len(key) <= 40 else key[:37] + "...").error(
-            f"unknown key (known: {', '.join(sorted(fields))})"
-        )
+        raise where.at(unknown[0]).error(f"unknown key (known: {', '.join(sorted(fields))})")
     kwargs = {}
     for name, f in fields.items():
         if name in data:

@@ -171,8 +171,9 @@ def load_yaml_text(text: str, source: str) -> Any:
     Raises:
         YamlInputError: naming ``source``, the line and the reason.
     """
-    loader = _StrictLoader(text, source)
+    loader = None
     try:
+        loader = _StrictLoader(text, source)  # its reader refuses control characters at once
         # The depth is checked on the event stream, before the composer (which recurses).
         depth = 0
         docs = 0
@@ -203,7 +204,8 @@ def load_yaml_text(text: str, source: str) -> Any:
     except RecursionError:
         raise YamlInputError(f"{source}: nested too deep to read") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def _short_yaml_error(exc: yaml.YAMLError) -> str:
