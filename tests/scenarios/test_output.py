@@ -177,3 +177,43 @@ def test_an_interrupted_run_leaves_out_as_it_was(tmp_path, monkeypatch, capsys):
     assert "interrupted" in err and "Traceback" not in err
     assert _tree(target) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+@pytest.mark.parametrize(("signum", "code"), [(2, 130), (15, 143)])
+def test_a_signal_mid_run_exits_cleanly_and_leaves_out_as_it_was(tmp_path, signum, code):
+    """A real run, interrupted once its staging folder exists (the simulation under way)."""
+    import signal
+    import time
+
+    target = tmp_path / "run"
+    before = _previous_output(target)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "scenarios.cli",
+            "run",
+            "lossy_network",
+            "--quick",
+            "--quiet",
+            "--out",
+            str(target),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".firebench-staging-*")):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the run never started"
+        time.sleep(0.05)
+    time.sleep(1.0)  # inside the simulation
+    proc.send_signal(signal.Signals(signum))
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and ("interrupted" in err or "terminated" in err), err
+    assert _tree(target) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no staging, no lock
