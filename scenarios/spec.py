@@ -724,6 +724,11 @@ def validate(s: Scenario, where: _Where) -> None:
         _positive(fw.at("fuel_search_m"), f.fuel_search_m, allow_zero=True)
         inside(fw.at("position_m"), f.position_m, 5.0 + f.fuel_search_m)  # wherever it moves
         _positive(fw.at("diameter_m"), f.diameter_m)
+        if not all(f.diameter_m / 2 <= v <= size - f.diameter_m / 2 for v in f.position_m):
+            raise fw.at("diameter_m").error(
+                f"a {f.diameter_m:g} m fire at {list(f.position_m)} reaches beyond the world "
+                f"[0, {size:g}] m"
+            )
         _positive(fw.at("start_s"), f.start_s, allow_zero=True)
     from scenes import DistractorKind
 

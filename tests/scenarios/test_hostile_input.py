@@ -47,6 +47,11 @@ CASES = [
         "10000 items",
     ),
     (_set("world.fires.0.diameter_m", 1e6), r"world.fires\[0\].diameter_m", "landscape"),
+    (
+        lambda d: d["world"]["fires"][0].update(position_m=[350, 175], diameter_m=150),
+        r"world.fires\[0\].diameter_m",
+        "reaches beyond",
+    ),
     (_set("duration_s", 1e9), "duration_s", "a day"),
     # names that escaped out/ or broke the report
     (_set("name", "../../../x"), "name", "not a name"),
