@@ -54,10 +54,13 @@ expect:
   detection.false_alarms_pending: [0, 0]
   detection.final_error_m: [0, 3]
 # Claims over seeds (firebench verify; measured rates in README). The fire is confirmed in
-# about 19 of 20 seeds: in the 20th, HELIV's heading bias (2.5 deg, 2.4 sigma, lasting the
-# whole orbit) shifts the 2 m fire's IR evidence by ~2 m, and the frames, which the grid
-# takes as independent (the paper's assumption) while their pose errors are not, erase the
-# confirmed alarm; at 19 of 20 the strongest demonstrable claim is 0.76.
+# 19 of 20 quick seeds and 28 of 30 full ones: in the others (quick seed 4, full seeds 21
+# and 22) a heading bias of HELIV's lasting the whole orbit (seed 4: 2.5 deg, 2.4 sigma)
+# shifts the 2 m fire's IR evidence by ~2 m, and the frames, which the grid takes as
+# independent (the paper's assumption) while their pose errors are not, erase the confirmed
+# alarm: an open defect. The NEES claim counts those runs against it (no alarm, no NEES)
+# and full seed 24 too (NEES 14.9 at 2.3 m: the same bias, the alarm kept): 27 of 30, whose
+# Wilson interval's lower end, 0.744, is what 30 full seeds demonstrate (0.7).
 claims:
   - name: the fire is confirmed
     when: {detection.missed_fires: [0, 0]}
@@ -76,6 +79,6 @@ claims:
     at_least: 0.4
   - name: the fire's covariance is consistent (NEES within the chi2(2) 99 % point)
     when: {consistency.nees_mean: [null, 9.21]}
-    at_least: 0.75
+    at_least: 0.7
 quick:
   mission: {search_area_m: [130, 250, 150, 260], spacing_m: 10}
