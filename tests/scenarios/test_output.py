@@ -204,6 +204,9 @@ def test_a_signal_mid_run_exits_cleanly_and_leaves_out_as_it_was(tmp_path, signu
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        # a shell's background job inherits SIGINT ignored, and Python then never raises
+        # KeyboardInterrupt: give the child the default disposition, as a terminal would
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob(".firebench-staging-*")):
