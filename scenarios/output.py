@@ -7,12 +7,15 @@ anything:
    parent creatable and writable, and, when ``DIR`` already exists and is not empty, holding
    a previous firebench output (the marker file :data:`MARKER`). firebench replaces a whole
    output folder, so it refuses a folder with anything else in it rather than delete it.
-2. A lock beside it (``.<hash>.firebench.lock`` in the parent, naming the owner's pid) is
-   taken with ``O_EXCL``: a second command into the same ``DIR`` fails at once with the
-   first one's pid. A lock whose process is gone is stale and taken over.
+2. A lock beside it (``.<hash>.firebench.lock`` in the parent, holding the owner's pid) is
+   taken with ``flock``: a second command into the same ``DIR`` fails at once with the first
+   one's pid. The kernel releases the lock when its process dies, so no lock is ever stale.
 3. The command writes into a fresh staging folder beside ``DIR`` (a short, unique name).
-   :meth:`OutputClaim.publish` renames it to ``DIR`` (the previous output, if any, moved
-   aside and removed): readers see the old output or the new one, never a mixture.
+   :meth:`OutputClaim.publish` checks ``DIR`` again and renames the staging folder to it
+   (the previous output, if any, moved aside and removed; SIGINT and SIGTERM held back
+   between the renames): readers see the old output or the new one, never a mixture, and a
+   folder that someone filled while the command ran is refused, never removed. A symbolic
+   link as ``DIR`` is refused.
 4. An exception, SIGINT or SIGTERM before publishing removes the staging folder and the lock:
    ``DIR`` is left as it was.
 
@@ -23,10 +26,12 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import fcntl
 import hashlib
 import json
 import os
 import shutil
+import signal
 import time
 import uuid
 from collections.abc import Iterator
@@ -72,19 +77,71 @@ class OutputClaim:
     published: bool = False
 
     def publish(self) -> Path:
-        """Move the staged output to the target folder (replacing a previous output)."""
+        """Move the staged output to the target folder (replacing a previous output).
+
+        The target is checked again (a folder filled by someone else while the command ran
+        is refused, never removed), and SIGINT / SIGTERM are held back between the two
+        renames, so that an interrupt never leaves the target missing.
+
+        Raises:
+            OutputError: the target changed into something firebench does not own.
+        """
         (self.staging / MARKER).write_text(
             json.dumps({"command": self.command, "pid": os.getpid(), "time_unix_s": time.time()})
         )
+        _check_replaceable(self.target, "--out", _ascii(str(self.target), 120))
         old = None
-        if self.target.exists():
-            old = self.target.with_name(f".firebench-old-{uuid.uuid4().hex[:12]}")
-            self.target.rename(old)
-        self.staging.rename(self.target)
-        self.published = True
+        blocked = {signal.SIGINT, signal.SIGTERM}
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+        try:
+            if self.target.exists():
+                old = self.target.with_name(f".firebench-old-{uuid.uuid4().hex[:12]}")
+                self.target.rename(old)
+            try:
+                self.staging.rename(self.target)
+            except OSError:
+                if old is not None:  # put the previous output back
+                    old.rename(self.target)
+                raise
+            self.published = True
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
         return self.target
+
+
+def _check_replaceable(target: Path, option: str, shown: str) -> None:
+    """``target`` may be replaced: absent, an empty folder, or a firebench output."""
+    if target.is_symlink():
+        raise OutputError(
+            f"{option} {shown}: a symbolic link; name the folder itself (firebench replaces "
+            "its output folder, and would replace the link)"
+        )
+    if not _exists(target):
+        return
+    if not target.is_dir():
+        raise OutputError(f"{option} {shown}: is a file, not a folder")
+    try:
+        entries = [e.name for e in target.iterdir()]
+    except OSError as exc:
+        raise OutputError(f"{option} {shown}: cannot list the folder: {exc.strerror}") from None
+    if MARKER not in entries and set(entries) - {CRASH_LOG}:
+        listed = ", ".join(_ascii(e, 30) for e in sorted(entries)[:3])
+        raise OutputError(
+            f"{option} {shown}: the folder holds files firebench did not write "
+            f"({listed}{', ...' if len(entries) > 3 else ''}); firebench replaces its whole "
+            "output folder, so name a new or empty one"
+        )
+
+
+def _ascii(text: str, limit: int = 80) -> str:
+    """A path or name for a message: printable ASCII, cut to ``limit`` characters."""
+    out = "".join(
+        c if c.isprintable() and c.isascii() else c.encode("unicode_escape").decode("ascii")
+        for c in text[: limit * 2]
+    )
+    return out if len(out) <= limit else out[: limit - 3] + "..."
 
 
 def _name_max(folder: Path) -> int:
@@ -117,41 +174,34 @@ def check_output(path: str | Path, option: str = "--out") -> Path:
     Raises:
         OutputError: naming ``option``, the folder and the reason.
     """
-    raw = str(path)
-    if not raw.strip():
+    text = str(path)
+    shown = _ascii(text, 120)
+    if not text.strip():
         raise OutputError(f"{option}: empty path")
-    if "\x00" in raw:
+    if "\x00" in text:
         raise OutputError(f"{option}: a NUL character in the path")
     try:
-        raw.encode("utf-8")
+        text.encode("utf-8")
     except UnicodeEncodeError:
-        raise OutputError(f"{option}: the path is not valid Unicode text") from None
-    target = Path(os.path.abspath(raw))
+        raise OutputError(f"{option} {shown}: the path is not valid Unicode text") from None
+    target = Path(os.path.abspath(text))
     if len(str(target).encode("utf-8")) > PATH_MAX_BYTES:
-        raise OutputError(f"{option} {raw[:40]}...: a path longer than {PATH_MAX_BYTES} bytes")
+        raise OutputError(f"{option} {shown}: a path longer than {PATH_MAX_BYTES} bytes")
     ancestor = _existing_ancestor(target)
     limit = _name_max(ancestor if ancestor.is_dir() else ancestor.parent)
     for part in target.parts:
         if len(part.encode("utf-8")) > limit:
-            shown = part[:40] + "..."
             raise OutputError(
-                f"{option}: the name {shown!r} is {len(part.encode())} bytes, more than the "
-                f"file system's {limit}"
+                f"{option}: the name {_ascii(part, 40)!r} is {len(part.encode())} bytes, more "
+                f"than the file system's {limit}"
             )
-    if target.is_file() or (target.exists() and not target.is_dir()):
-        raise OutputError(f"{option} {raw}: is a file, not a folder")
     if ancestor.is_file():
-        raise OutputError(f"{option} {raw}: {ancestor} is a file, so no folder can be made in it")
-    if target.is_dir():
-        entries = [e.name for e in target.iterdir()]
-        if MARKER not in entries and set(entries) - {CRASH_LOG}:
-            raise OutputError(
-                f"{option} {raw}: the folder holds files firebench did not write "
-                f"({', '.join(sorted(entries)[:3])}{', ...' if len(entries) > 3 else ''}); "
-                "firebench replaces its whole output folder, so name a new or empty one"
-            )
+        raise OutputError(
+            f"{option} {shown}: {_ascii(str(ancestor))} is a file, so no folder can be made in it"
+        )
     if target == Path(target.anchor):
-        raise OutputError(f"{option} {raw}: the root folder cannot be an output folder")
+        raise OutputError(f"{option} {shown}: the root folder cannot be an output folder")
+    _check_replaceable(target, option, shown)
     return target
 
 
@@ -165,60 +215,72 @@ def check_output_file(path: str | Path, option: str) -> Path:
         OutputError: naming ``option``, the file and the reason.
     """
     raw = str(path)
+    shown = _ascii(raw, 120)
     if not raw.strip() or "\x00" in raw:
-        raise OutputError(f"{option}: need a file path, got {raw[:60]!r}")
+        raise OutputError(f"{option}: need a file path, got {shown!r}")
     target = Path(os.path.abspath(raw))
+    if len(str(target).encode("utf-8", "surrogateescape")) > PATH_MAX_BYTES:
+        raise OutputError(f"{option} {shown}: a path longer than {PATH_MAX_BYTES} bytes")
     ancestor = _existing_ancestor(target.parent)
     limit = _name_max(ancestor)
     for part in target.parts:
         if len(part.encode("utf-8", "surrogateescape")) > limit:
-            raise OutputError(f"{option} {raw[:40]}...: a name longer than {limit} bytes")
-    if target.is_dir():
-        raise OutputError(f"{option} {raw}: is a folder, not a file")
+            raise OutputError(f"{option} {shown}: a name longer than {limit} bytes")
+    if _exists(target) and target.is_dir():
+        raise OutputError(f"{option} {shown}: is a folder, not a file")
     if not ancestor.is_dir():
-        raise OutputError(f"{option} {raw}: {ancestor} is a file, so no folder can be made in it")
+        raise OutputError(
+            f"{option} {shown}: {_ascii(str(ancestor))} is a file, so no folder can be made in it"
+        )
     if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise OutputError(f"{option} {raw}: {ancestor} is not writable")
-    if target.exists() and not os.access(target, os.W_OK):
-        raise OutputError(f"{option} {raw}: the file is not writable")
+        raise OutputError(f"{option} {shown}: {_ascii(str(ancestor))} is not writable")
+    if _exists(target) and not os.access(target, os.W_OK):
+        raise OutputError(f"{option} {shown}: the file is not writable")
     return target
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's process: alive
-        return True
-    return True
+def _take_lock(lock: Path, option: str, shown: str) -> int:
+    """An exclusive ``flock`` on ``lock`` (its file holds the owner's pid); the open fd.
 
-
-def _take_lock(lock: Path, option: str, shown: str) -> None:
-    for _ in range(2):
+    The kernel releases a flock when its process dies, so no lock is ever stale. After
+    locking, the path must still name the locked file (another command may have removed
+    it and made a new one in between); else lock again.
+    """
+    for _ in range(20):
         try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            try:
-                pid = int(lock.read_text().strip() or "0")
-            except (OSError, ValueError):
-                pid = 0
-            if pid > 0 and pid != os.getpid() and _pid_alive(pid):
-                raise OutputError(
-                    f"{option} {shown}: another firebench command (pid {pid}) is writing this "
-                    f"folder; wait for it, or choose another (lock {lock})"
-                ) from None
-            with contextlib.suppress(FileNotFoundError):
-                lock.unlink()  # stale: its process is gone
-            continue
+            fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
         except OSError as exc:
             raise OutputError(
                 f"{option} {shown}: cannot write in {lock.parent}: {exc.strerror or exc}"
             ) from None
-        with os.fdopen(fd, "w") as f:
-            f.write(str(os.getpid()))
-        return
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                pid = os.read(fd, 32).decode("ascii", "replace").strip() or "unknown"
+            finally:
+                os.close(fd)
+            raise OutputError(
+                f"{option} {shown}: another firebench command (pid {pid}) is writing this "
+                f"folder; wait for it, or choose another"
+            ) from None
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.write(fd, str(os.getpid()).encode("ascii"))
+            return fd
+        os.close(fd)  # the file was replaced while we waited: lock the new one
     raise OutputError(f"{option} {shown}: could not take the lock {lock}")
+
+
+def _release_lock(lock: Path, fd: int) -> None:
+    """Remove the lock file, then release the flock (in that order: see ``_take_lock``)."""
+    with contextlib.suppress(FileNotFoundError):
+        lock.unlink()
+    os.close(fd)
 
 
 @contextlib.contextmanager
@@ -234,7 +296,7 @@ def claim_output(path: str | Path, command: str, option: str = "--out") -> Itera
     Raises:
         OutputError: the folder fails the checks, cannot be written, or is locked.
     """
-    shown = str(path)
+    shown = _ascii(str(path), 120)
     target = check_output(path, option)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -244,7 +306,7 @@ def claim_output(path: str | Path, command: str, option: str = "--out") -> Itera
         ) from None
     digest = hashlib.sha256(target.name.encode("utf-8")).hexdigest()[:16]
     lock = target.parent / f".{digest}.firebench.lock"
-    _take_lock(lock, option, shown)
+    fd = _take_lock(lock, option, shown)
     staging = target.parent / f".firebench-staging-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     try:
         try:
@@ -265,5 +327,4 @@ def claim_output(path: str | Path, command: str, option: str = "--out") -> Itera
             raise
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-        with contextlib.suppress(FileNotFoundError):
-            lock.unlink()
+        _release_lock(lock, fd)

@@ -220,3 +220,60 @@ def test_a_signal_mid_run_exits_cleanly_and_leaves_out_as_it_was(tmp_path, signu
     assert "Traceback" not in err and ("interrupted" in err or "terminated" in err), err
     assert _tree(target) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no staging, no lock
+
+
+def test_a_folder_filled_while_the_command_ran_is_refused_not_removed(tmp_path):
+    target = tmp_path / "run"
+    with claim_output(target, "run") as claim:
+        target.mkdir()
+        (target / "my_notes.txt").write_text("mine")
+        (claim.staging / "metrics.json").write_text("{}")
+        with pytest.raises(OutputError, match="files firebench did not write"):
+            claim.publish()
+    assert _tree(target) == ["my_notes.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_a_symbolic_link_as_out_is_refused(tmp_path):
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    (tmp_path / "dangling").symlink_to(tmp_path / "nowhere")
+    for name in ("link", "dangling"):
+        with pytest.raises(OutputError, match="symbolic link"):
+            check_output(tmp_path / name)
+
+
+_RACER = """
+import os, sys, time
+from scenarios.output import claim_output, OutputError
+target, log, until = sys.argv[1], sys.argv[2], float(sys.argv[3])
+while time.time() < until:
+    try:
+        with claim_output(target, "x"):
+            fd = os.open(log, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
+            os.write(fd, f"+{os.getpid()}\\n".encode()); time.sleep(0.002)
+            os.write(fd, f"-{os.getpid()}\\n".encode()); os.close(fd)
+    except OutputError:
+        pass
+"""
+
+
+def test_the_lock_admits_one_command_at_a_time(tmp_path):
+    import time
+
+    log = tmp_path / "log.txt"
+    until = time.time() + 3.0
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _RACER, str(tmp_path / "run"), str(log), str(until)]
+        )
+        for _ in range(3)
+    ]
+    for p in procs:
+        assert p.wait(timeout=60) == 0
+    holders, entries = 0, 0
+    for line in log.read_text().split():
+        holders += 1 if line[0] == "+" else -1
+        entries += line[0] == "+"
+        assert holders in (0, 1), "two commands held the lock at once"
+    assert entries > 20  # the race was exercised
