@@ -622,40 +622,85 @@ def _input_errors() -> tuple[type[BaseException], ...]:
     from scenarios.plugins import PluginError
     from scenarios.spec import ScenarioError
     from scenarios.strict_yaml import YamlInputError
-    from scenes.render import RenderingUnavailable
     from sensors.errors import SensorError
 
-    return (
+    errors: tuple[type[BaseException], ...] = (
         ScenarioError,
         OutputError,
         PluginError,
         YamlInputError,
         SensorError,
         FusionInputError,
-        RenderingUnavailable,
+        EnvironmentProblem,
     )
+    try:  # imports mujoco: never let that fail while an exception is being handled
+        from scenes.render import RenderingUnavailable
+    except Exception:
+        return errors
+    return (*errors, RenderingUnavailable)
+
+
+class EnvironmentProblem(ValueError):
+    """A bad environment variable or missing system piece (exit 2)."""
+
+
+# MuJoCo reads MUJOCO_GL when it is imported and raises on a value it does not know, from
+# deep inside the first import (mujoco/__init__.py); these are the values it accepts on Linux.
+_MUJOCO_GL_VALUES = (
+    "", "disable", "disabled", "off", "false", "0", "enable", "enabled", "on", "true", "1",
+    "glfw", "glx", "egl", "osmesa",
+)  # fmt: skip
+
+
+def check_environment(env: dict[str, str] | None = None) -> None:
+    """The environment variables firebench and MuJoCo read, before anything imports MuJoCo.
+
+    Raises:
+        EnvironmentProblem: naming the variable, its value and the accepted ones.
+    """
+    env = os.environ if env is None else env
+    gl = env.get("FIREBENCH_GL")
+    if gl is not None and gl.strip().lower() not in ("", "egl", "osmesa"):
+        raise EnvironmentProblem(f"FIREBENCH_GL={gl[:40]!r}: need egl or osmesa")
+    mj = env.get("MUJOCO_GL")
+    if mj is not None and mj.strip().lower() not in _MUJOCO_GL_VALUES:
+        raise EnvironmentProblem(
+            f"MUJOCO_GL={mj[:40]!r}: MuJoCo refuses it; use egl or osmesa (or unset it)"
+        )
 
 
 def _crash_log(args: argparse.Namespace, text: str) -> Path | None:
-    """Write ``text`` to firebench-error.log in --out (or the temporary folder); its path."""
+    """Write ``text`` to firebench-error.log; its path (None if nowhere could take it).
+
+    Into ``--out`` when that is a new folder or already a firebench output (the issue asks
+    for the log there), else into the temporary folder: never among a user's own files.
+    """
     import tempfile
 
-    from scenarios.output import CRASH_LOG
+    from scenarios.output import CRASH_LOG, OutputError, check_output
 
     folders = []
     out = getattr(args, "out", None)
     if out:
-        folders.append(Path(out))
-    folders.append(Path(tempfile.gettempdir()))
-    for i, folder in enumerate(folders):
+        try:
+            folders.append(check_output(out))
+        except OutputError:
+            pass
+    tmp = Path(tempfile.gettempdir())
+    for folder in folders:
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            path = folder / (CRASH_LOG if i < len(folders) - 1 else f"{CRASH_LOG}.{os.getpid()}")
+            path = folder / CRASH_LOG
             path.write_text(text, encoding="utf-8", errors="backslashreplace")
             return path
         except OSError:
             continue
-    return None
+    try:
+        path = tmp / f"{CRASH_LOG}.{os.getpid()}"
+        path.write_text(text, encoding="utf-8", errors="backslashreplace")
+        return path
+    except OSError:
+        return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -672,6 +717,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     command = f"firebench {args.command}"
+    try:
+        check_environment()
+    except EnvironmentProblem as exc:
+        print(f"{command}: environment: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
     def on_term(signum, frame):
         raise _Terminated

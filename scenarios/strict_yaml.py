@@ -94,32 +94,58 @@ class _StrictLoader(yaml.SafeLoader):
     def _fail(self, node: yaml.Node, reason: str) -> YamlInputError:
         return YamlInputError(f"{self._source}: line {node.start_mark.line + 1}: {reason}")
 
+    def _check_keys(self, node: yaml.MappingNode) -> None:
+        """String keys, each once per mapping, in ``node`` and in every mapping it merges.
+
+        Merged mappings (``<<: {...}`` or ``<<: [{...}, ...]``) are checked on their own.
+        """
+        seen: dict[Any, int] = {}
+        for key_node, value_node in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                merged = (
+                    value_node.value if isinstance(value_node, yaml.SequenceNode) else [value_node]
+                )
+                for m in merged:
+                    if isinstance(m, yaml.MappingNode):
+                        self._check_keys(m)
+                continue
+            if not isinstance(key_node, yaml.ScalarNode) or key_node.tag != (
+                "tag:yaml.org,2002:str"
+            ):
+                shown = key_node.value if isinstance(key_node, yaml.ScalarNode) else "..."
+                raise self._fail(
+                    key_node,
+                    f"key {excerpt(shown)}: keys must be strings, the names of fields "
+                    "(quote a key such as 'on', 'yes' or '1')",
+                )
+            key = key_node.value
+            if key in seen:
+                raise self._fail(
+                    key_node,
+                    f"key {excerpt(key)} appears twice in one mapping "
+                    f"(first on line {seen[key]}); YAML keeps only the last, so say it once",
+                )
+            seen[key] = key_node.start_mark.line + 1
+
     def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict:
         if isinstance(node, yaml.MappingNode):
-            # Explicit keys only: keys brought in by a "<<" merge may be overridden, as YAML
-            # defines. SafeConstructor flattens the merges afterwards.
-            seen: dict[Any, int] = {}
-            for key_node, _ in node.value:
-                if key_node.tag == "tag:yaml.org,2002:merge":
-                    continue
-                if not isinstance(key_node, yaml.ScalarNode) or key_node.tag != (
-                    "tag:yaml.org,2002:str"
-                ):
-                    shown = key_node.value if isinstance(key_node, yaml.ScalarNode) else "..."
-                    raise self._fail(
-                        key_node,
-                        f"key {excerpt(shown)}: keys must be strings, the names of fields "
-                        "(quote a key such as 'on', 'yes' or '1')",
-                    )
-                key = key_node.value
-                if key in seen:
-                    raise self._fail(
-                        key_node,
-                        f"key {excerpt(key)} appears twice in one mapping "
-                        f"(first on line {seen[key]}); YAML keeps only the last, so say it once",
-                    )
-                seen[key] = key_node.start_mark.line + 1
+            # keys brought in by a "<<" merge may be overridden, as YAML defines; the merged
+            # mappings are checked on their own. SafeConstructor flattens the merges afterwards.
+            self._check_keys(node)
         return super().construct_mapping(node, deep=deep)
+
+    def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
+        """Any scalar a constructor cannot read (``!!int abc``, ``2001-13-45``) named by line."""
+        try:
+            return super().construct_object(node, deep=deep)
+        except (YamlInputError, yaml.YAMLError, RecursionError):
+            raise
+        except (ValueError, TypeError, KeyError, AttributeError, OverflowError) as exc:
+            value = excerpt(getattr(node, "value", "..."))
+            kind = node.tag.rsplit(":", 1)[-1]
+            raise self._fail(
+                node, f"{value} cannot be read as {kind} ({type(exc).__name__})"
+            ) from None
 
     def construct_yaml_int(self, node: yaml.Node) -> int:
         digits = sum(c.isalnum() for c in str(node.value))
@@ -225,6 +251,9 @@ def load_yaml(path: str | Path) -> Any:
     """
     p = Path(path)
     try:
+        size = p.stat().st_size
+        if size > MAX_BYTES:
+            raise YamlInputError(f"{p}: {size} bytes, more than the {MAX_BYTES} accepted")
         raw = p.read_bytes()
     except FileNotFoundError:
         raise YamlInputError(f"{p}: file not found") from None

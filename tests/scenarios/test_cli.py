@@ -216,3 +216,19 @@ def test_sigint_exits_130_and_sigterm_143_without_a_traceback(monkeypatch, tmp_p
     assert "terminated (SIGTERM)" in err and "Traceback" not in err
     assert signal.getsignal(signal.SIGTERM) is before  # restored
     assert not (tmp_path / "o").exists()
+
+
+def test_the_crash_log_never_lands_among_a_users_files(monkeypatch, tmp_path, capsys):
+    import tempfile
+
+    def boom():
+        raise RuntimeError("defect")
+
+    _patched_demo(monkeypatch, boom)
+    mine = tmp_path / "thesis"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("x")
+    assert main(["demo", "--out", str(mine)]) == 3
+    assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]
+    err = capsys.readouterr().err
+    assert tempfile.gettempdir() in err and "firebench-error.log" in err

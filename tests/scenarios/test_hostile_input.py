@@ -210,3 +210,25 @@ def test_scenes_errors_are_reported_in_the_scenario_files_names():
         "world.distractors[2].id: duplicate"
     )
     assert names("the DEM is flat") == "world: the DEM is flat"
+
+
+def test_bad_gl_environment_variables_exit_2_before_mujoco_is_imported(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from scenarios.cli import EnvironmentProblem, check_environment
+
+    check_environment({"MUJOCO_GL": "egl", "FIREBENCH_GL": "osmesa"})
+    for env in ({"MUJOCO_GL": "bogus"}, {"FIREBENCH_GL": "vulkan"}):
+        with pytest.raises(EnvironmentProblem, match=next(iter(env))):
+            check_environment(env)
+    done = subprocess.run(
+        [sys.executable, "-m", "scenarios.cli", "list"],
+        env={**os.environ, "MUJOCO_GL": "bogus"},
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2
+    assert done.stderr.strip().startswith("firebench list: environment: MUJOCO_GL")
+    assert done.stderr.count("\n") == 1

@@ -101,3 +101,22 @@ def test_excerpt_is_short_and_ascii_for_any_value():
     loop: list = []
     loop.append(loop)
     assert excerpt(loop) == "<list of 1 items>"
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("seed: 2001-13-45\n", ["line 1", "timestamp"]),
+        ("a: !!int abc\n", ["line 1", "as int"]),
+        ("a: !!float abc\n", ["as float"]),
+        ("a: !!bool x\n", ["as bool"]),
+        ("a: !!timestamp x\n", ["as timestamp"]),
+        ("f: {<<: {r: 1, r: 2}}\n", ["'r' appears twice"]),
+        ("f: {<<: [{a: 1}, {1: 2}]}\n", ["keys must be strings"]),
+    ],
+)
+def test_values_no_constructor_can_read_and_keys_hidden_in_merges_are_named(text, words):
+    with pytest.raises(YamlInputError) as exc:
+        load_yaml_text(text, "f.yaml")
+    for w in words:
+        assert w in str(exc.value)
