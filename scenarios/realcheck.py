@@ -155,7 +155,13 @@ def read_yolo(path: Path, shape: tuple[int, int], fire_class: int) -> tuple[np.n
     h, w = shape
     mask = np.zeros(shape, bool)
     others = 0
-    for n, line in enumerate(path.read_text().splitlines(), start=1):
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RealCheckError(
+            f"{path}: not a readable UTF-8 label file ({type(exc).__name__})"
+        ) from None
+    for n, line in enumerate(text.splitlines(), start=1):
         parts = line.split()
         if not parts:
             continue
@@ -230,8 +236,8 @@ def load_real(root: Path, *, default_fps: float | None = None) -> RealSet:
             meta = d / "clip.json"
             if meta.is_file():
                 try:
-                    fps = json.loads(meta.read_text())["fps"]
-                except (json.JSONDecodeError, KeyError, TypeError):
+                    fps = json.loads(meta.read_text(encoding="utf-8"))["fps"]
+                except (ValueError, KeyError, TypeError, OSError):  # ValueError: JSON, UTF-8
                     raise RealCheckError(f'{meta}: need {{"fps": <frames per second>}}') from None
                 if (
                     isinstance(fps, bool)
@@ -309,9 +315,9 @@ def load_synthetic(folder: Path) -> tuple[list[Clip], list[Clip], str | None]:
     if not index_path.is_file():
         raise RealCheckError(f"{folder}: no index.json (not a firebench dataset export)")
     try:
-        index = json.loads(index_path.read_text())
+        index = json.loads(index_path.read_text(encoding="utf-8"))
         frames = index["frames"]
-    except (json.JSONDecodeError, KeyError, TypeError):
+    except (ValueError, KeyError, TypeError, OSError):  # ValueError: JSON, UTF-8
         raise RealCheckError(f"{index_path}: not a firebench dataset index") from None
     if not isinstance(frames, list):
         raise RealCheckError(f"{index_path}: 'frames' must be a list")

@@ -23,7 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from scenarios.spec import Scenario, ScenarioError, load_scenario
+from scenarios.spec import Scenario, ScenarioError, file_problem, load_scenario, show_path
 
 SCENARIO_DIR = Path(__file__).parent
 GOLDEN_DIR = SCENARIO_DIR / "golden"
@@ -65,10 +65,13 @@ def find_scenario(name_or_path: str) -> Path:
     if name_or_path in files:
         return files[name_or_path]
     p = Path(name_or_path)
-    if p.is_file():
+    why = file_problem(p)
+    if why is None:
         return p
+    if why.startswith("cannot"):
+        raise ScenarioError(f"{show_path(p)}: {why}")
     raise ScenarioError(
-        f"{name_or_path}: no such scenario file or bundled scenario (bundled: {', '.join(files)})"
+        f"{show_path(p)}: no such scenario file or bundled scenario (bundled: {', '.join(files)})"
     )
 
 

@@ -701,8 +701,8 @@ def validate(s: Scenario, where: _Where) -> None:
         if not t.path:
             raise tw.at("path").error("required when source is 'file'")
         p = resolve(s, t.path)
-        if not p.is_file():
-            raise tw.at("path").error(f"file not found: {p}")
+        if (why := file_problem(p)) is not None:
+            raise tw.at("path").error(f"{why}: {show_path(p)}")
         from scenes.terrain import TerrainError, load_dem
 
         try:  # the file's contents too, before any work (read again when the world is built)
@@ -879,16 +879,23 @@ def validate(s: Scenario, where: _Where) -> None:
         raise uw.at("uv_pose_samples").error(f"must be >= 0, got {u.uv_pose_samples}")
     if u.spread is not None:
         _positive(uw.at("spread").at("rate_of_spread_m_s"), u.spread.rate_of_spread_m_s)
-    if u.calibration is not None and not resolve(s, u.calibration).is_file():
-        raise uw.at("calibration").error(f"file not found: {resolve(s, u.calibration)}")
+    if u.calibration is not None and (why := file_problem(resolve(s, u.calibration))):
+        raise uw.at("calibration").error(f"{why}: {show_path(resolve(s, u.calibration))}")
     if u.calibration is not None:
+        from scenarios.sensor_models import fusion_models
         from sensors.calibration import load_calibration
         from sensors.errors import SensorError
 
-        try:  # its contents too, before any work
-            load_calibration(resolve(s, u.calibration))
+        cal_path = resolve(s, u.calibration)
+        try:  # its contents too, before any work: read, and turned into the fuser's models
+            fusion_models(load_calibration(cal_path))
         except SensorError as exc:
             raise uw.at("calibration").error(str(exc)) from None
+        except (ValueError, TypeError, AttributeError, KeyError, IndexError) as exc:
+            raise uw.at("calibration").error(
+                f"{cal_path}: its models cannot be built: {type(exc).__name__}: "
+                f"{excerpt(str(exc), 160)}"
+            ) from None
     for name in ("fuser", "segmenter"):
         path = getattr(u, name)
         if path is not None and (path.count(":") != 1 or not all(path.split(":"))):
@@ -945,6 +952,21 @@ def validate(s: Scenario, where: _Where) -> None:
             )
 
 
+def file_problem(p: Path) -> str | None:
+    """Why ``p`` is not a readable file (None when it is); never raises."""
+    try:
+        if p.is_file():
+            return None
+        return "a folder, not a file" if p.is_dir() else "file not found"
+    except OSError as exc:  # a name too long, a loop of links, no permission to look
+        return f"cannot be looked at ({exc.strerror or type(exc).__name__})"
+
+
+def show_path(p: Path | str, limit: int = 120) -> str:
+    """A path for a message: printable ASCII, cut to ``limit`` characters."""
+    return _printable(str(p), limit)
+
+
 def resolve(s: Scenario, path: str) -> Path:
     """A path from the scenario file, relative to the file's folder."""
     p = Path(path)
@@ -981,8 +1003,8 @@ def load_scenario(path: str | Path, *, quick: bool = False) -> Scenario:
         ScenarioError: naming the file, the field path and the reason.
     """
     p = Path(path)
-    if not p.is_file():
-        raise ScenarioError(f"{p}: scenario file not found")
+    if (why := file_problem(p)) is not None:
+        raise ScenarioError(f"{show_path(p)}: scenario {why}")
     try:
         data = load_yaml(p)
     except YamlInputError as exc:

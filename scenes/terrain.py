@@ -203,6 +203,7 @@ def load_dem(
                     )
                 resolution_m = float(r.reshape(-1)[0])
     elif ext == ".png":
+        _check_png_size(path)
         img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if img is None:
             raise TerrainError(f"{path}: not a readable PNG")
@@ -249,9 +250,33 @@ def _np_member(path: Path, data, key: str) -> np.ndarray:
     import zipfile
 
     try:
+        info = data.zip.getinfo(f"{key}.npy")
+    except (KeyError, AttributeError):
+        info = None
+    if info is not None and info.file_size > MAX_DEM_BYTES:  # a small zip can inflate to GBs
+        raise TerrainError(
+            f"{path}: member {key!r} is {info.file_size} bytes uncompressed, more than the "
+            f"{MAX_DEM_BYTES} read"
+        )
+    try:
         return np.asarray(data[key])
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise TerrainError(f"{path}: member {key!r} cannot be read ({_short(exc)})") from None
+
+
+MAX_DEM_SAMPLES = 4096 * 4096
+"""Most samples in a PNG DEM (16 bits each decoded, 8 bytes each as elevations)."""
+
+
+def _check_png_size(path: Path) -> None:
+    """The PNG's size from its header (IHDR), before decoding: a small file can be huge."""
+    with open(path, "rb") as f:
+        head = f.read(24)
+    if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        raise TerrainError(f"{path}: not a PNG file")
+    w, h = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    if w * h > MAX_DEM_SAMPLES:
+        raise TerrainError(f"{path}: {w} x {h} samples, more than the {MAX_DEM_SAMPLES} read")
 
 
 def _short(exc: BaseException) -> str:

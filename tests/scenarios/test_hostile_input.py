@@ -232,3 +232,49 @@ def test_bad_gl_environment_variables_exit_2_before_mujoco_is_imported(tmp_path)
     assert done.returncode == 2
     assert done.stderr.strip().startswith("firebench list: environment: MUJOCO_GL")
     assert done.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "mutate",
+    [
+        lambda d: d["uv"].update(range=[1]),
+        lambda d: d["uv"].update(range={"taper": 5}),
+        lambda d: d["ir"]["pixel"].update(n_fire_px="abc") if d["ir"].get("pixel") else None,
+    ],
+)
+def test_calibration_contents_the_models_cannot_use_are_named_before_work(tmp_path, mutate):
+    import json
+
+    from scenarios.mission import REFERENCE_CALIBRATION
+
+    doc = json.loads(REFERENCE_CALIBRATION.read_text())
+    mutate(doc)
+    (tmp_path / "cal.json").write_text(json.dumps(doc))
+    data = _base()
+    data["fuser"]["calibration"] = "cal.json"
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError, match=r"s\.yaml: fuser\.calibration: .*cal\.json"):
+        load_scenario(path)
+
+
+def _npz_bomb(p):
+    np.savez_compressed(p, elevation_m=np.zeros((6000, 6000)))  # 288 MB inflated, <1 MB on disk
+
+
+def _png_bomb(p):
+    import cv2
+
+    cv2.imwrite(str(p), np.zeros((5000, 5000), np.uint16))
+
+
+@pytest.mark.parametrize(
+    ("name", "writer", "reason"),
+    [("dem.npz", _npz_bomb, "bytes uncompressed"), ("dem.png", _png_bomb, "samples, more than")],
+)
+def test_dems_that_inflate_beyond_the_limit_are_refused_before_decoding(
+    tmp_path, name, writer, reason
+):
+    path = _scenario_with_dem(tmp_path, name, writer)
+    with pytest.raises(ScenarioError, match=rf"world\.terrain\.path: .*{reason}"):
+        load_scenario(path)
