@@ -10,6 +10,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from scenarios.errors import EnvironmentProblem, input_error_types
+
 
 def _demo(args: argparse.Namespace) -> int:
     from scenarios.fusion_demo import DemoConfig, run_demo
@@ -182,7 +184,18 @@ def _sweep(args: argparse.Namespace) -> int:
     for f in result["failures"]:
         print(f"FAILED run: params {f['params']} seed {f['seed']}: {f['error']}", file=sys.stderr)
     print(f"\nwrote {out}/sweep.json, sweep.csv, sweep.png")
-    return EXIT_INTERNAL if result["failures"] else EXIT_OK  # a run that raised is a defect
+    return _campaign_exit(result["failures"], EXIT_OK)
+
+
+def _campaign_exit(failed_runs: list[dict], verdict: int) -> int:
+    """A campaign's exit code, a failed run winning over whatever the claims say.
+
+    3 when a run raised a defect, 2 when one met bad input (a seed whose world is invalid,
+    say), else ``verdict``.
+    """
+    if any(not r.get("input_error", False) for r in failed_runs):
+        return EXIT_INTERNAL
+    return EXIT_BAD_INPUT if failed_runs else verdict
 
 
 def _campaign_progress(args: argparse.Namespace):
@@ -245,9 +258,8 @@ def _verify(args: argparse.Namespace) -> int:
                 print(f"  FAILED run: seed {x['seed']}: {x['error']}", file=sys.stderr)
         print(f"  {'verified' if r['passed'] else 'NOT verified'}")
     print(f"\nwrote {', '.join(map(str, written))} (and verify.html)")
-    if any(not x["ok"] for r in results for x in r["runs"]):
-        return EXIT_INTERNAL  # a run that raised is a defect, whatever the claims say
-    return EXIT_OK if all(r["passed"] for r in results) else EXIT_FAILED
+    verdict = EXIT_OK if all(r["passed"] for r in results) else EXIT_FAILED
+    return _campaign_exit([x for r in results for x in r["runs"] if not x["ok"]], verdict)
 
 
 def _realcheck(args: argparse.Namespace) -> int:
@@ -615,35 +627,6 @@ class _Terminated(BaseException):
     """SIGTERM, raised in the main thread so that ``finally`` blocks clean up as for Ctrl-C."""
 
 
-def _input_errors() -> tuple[type[BaseException], ...]:
-    """The exceptions that mean bad input or a bad environment (exit 2)."""
-    from fusion.errors import FusionInputError
-    from scenarios.output import OutputError
-    from scenarios.plugins import PluginError
-    from scenarios.spec import ScenarioError
-    from scenarios.strict_yaml import YamlInputError
-    from sensors.errors import SensorError
-
-    errors: tuple[type[BaseException], ...] = (
-        ScenarioError,
-        OutputError,
-        PluginError,
-        YamlInputError,
-        SensorError,
-        FusionInputError,
-        EnvironmentProblem,
-    )
-    try:  # imports mujoco: never let that fail while an exception is being handled
-        from scenes.render import RenderingUnavailable
-    except Exception:
-        return errors
-    return (*errors, RenderingUnavailable)
-
-
-class EnvironmentProblem(ValueError):
-    """A bad environment variable or missing system piece (exit 2)."""
-
-
 # MuJoCo reads MUJOCO_GL when it is imported and raises on a value it does not know, from
 # deep inside the first import (mujoco/__init__.py); these are the values it accepts on Linux.
 _MUJOCO_GL_VALUES = (
@@ -739,7 +722,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _Terminated:
         print(f"\n{command}: terminated (SIGTERM)", file=sys.stderr)
         return EXIT_SIGTERM
-    except _input_errors() as exc:
+    except input_error_types() as exc:
         print(f"{command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:

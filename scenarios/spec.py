@@ -75,14 +75,20 @@ LIMITS: tuple[tuple[str, float | None, float, str], ...] = (
     ),
     ("fleet[].navigation_scale", None, 100.0, "navigation errors 100 times the vehicle's own"),
     ("fleet[].turbulence_sigma_m_s", None, 20.0, "gusts beyond any flyable air"),
-    ("mission.altitude_agl_m", None, 3_000.0, "above any UAV fire-survey altitude"),
-    ("mission.speed_m_s", None, 60.0, "faster than rotorcraft UAVs fly (about 50 m/s at most)"),
-    ("mission.dispatch.orbit_radius_m", None, 2_000.0, "the world's size"),
+    ("mission.speed_m_s", 0.1, 60.0, "from a crawl to faster than rotorcraft UAVs fly"),
     ("mission.dispatch.orbit_altitude_m", None, 3_000.0, "above any UAV fire-survey altitude"),
-    ("mission.dispatch.orbit_speed_m_s", None, 60.0, "faster than rotorcraft UAVs fly"),
-    ("mission.dispatch.transit_speed_m_s", None, 60.0, "faster than rotorcraft UAVs fly"),
-    ("mission.dispatch.turns", None, 100.0, "work-size limit"),
+    ("mission.dispatch.orbit_speed_m_s", 0.1, 60.0, "from a crawl to beyond rotorcraft"),
+    ("mission.dispatch.transit_speed_m_s", 0.1, 60.0, "from a crawl to beyond rotorcraft"),
+    ("mission.dispatch.turns", 0.01, 100.0, "work-size limit"),
+    ("mission.dispatch.orbit_radius_m", 1.0, 2_000.0, "a metre to the world's size"),
     ("network.latency_s", None, 600.0, "ten minutes"),
+    ("fleet[].sensors.uv.rate_hz", 0.01, 10.0, "a reading per 100 s to the 0.1 s tick"),
+    ("fleet[].sensors.ir.rate_hz", 0.01, 10.0, "a frame per 100 s to the 0.1 s tick"),
+    ("fleet[].sensors.visual.rate_hz", 0.01, 10.0, "a frame per 100 s to the 0.1 s tick"),
+    ("world.sun.irradiance_w_m2", None, 1_400.0, "above the solar constant, 1361 W/m2"),
+    ("world.sun.air_temperature_k", 180.0, 340.0, "Earth's recorded extremes (184 K, 330 K)"),
+    ("world.sun.azimuth_deg", None, 360.0, "a full turn"),
+    ("mission.altitude_agl_m", 1.0, 3_000.0, "from a metre above ground to survey ceilings"),
     ("network.jitter_s", None, 600.0, "ten minutes"),
     ("fuser.resolution_m", None, 100.0, "coarser than the fire-size cells of the paper"),
     (
@@ -491,17 +497,17 @@ class Scenario:
 class _Where:
     """The file and field path an error is reported at."""
 
-    def __init__(self, file: str, path: str = "") -> None:
-        self.file, self.path = file, path
+    def __init__(self, file: str, path: str = "", note: str = "") -> None:
+        self.file, self.path, self.note = file, path, note
 
     def at(self, key: str | int) -> _Where:
         if isinstance(key, int):
-            return _Where(self.file, f"{self.path}[{key}]")
+            return _Where(self.file, f"{self.path}[{key}]", self.note)
         key = _printable(str(key))
-        return _Where(self.file, f"{self.path}.{key}" if self.path else key)
+        return _Where(self.file, f"{self.path}.{key}" if self.path else key, self.note)
 
     def error(self, reason: str) -> ScenarioError:
-        return ScenarioError(f"{self.file}: {self.path or '<top level>'}: {reason}")
+        return ScenarioError(f"{self.file}: {self.path or '<top level>'}: {reason}{self.note}")
 
 
 def _printable(key: str, limit: int = 40) -> str:
@@ -737,7 +743,7 @@ def validate(s: Scenario, where: _Where) -> None:
         dw = where.at("world").at("distractors").at(i)
         if d.kind not in kinds:
             raise dw.at("kind").error(
-                f"unknown kind {d.kind!r} (known: {', '.join(sorted(kinds))})"
+                f"unknown kind {excerpt(d.kind)} (known: {', '.join(sorted(kinds))})"
             )
         if d.id in ids:
             raise dw.at("id").error(f"duplicate id {d.id!r}")
@@ -899,7 +905,9 @@ def validate(s: Scenario, where: _Where) -> None:
     for name in ("fuser", "segmenter"):
         path = getattr(u, name)
         if path is not None and (path.count(":") != 1 or not all(path.split(":"))):
-            raise uw.at(name).error(f"need an import path 'package.module:Name', got {path!r}")
+            raise uw.at(name).error(
+                f"need an import path 'package.module:Name', got {excerpt(path)}"
+            )
     if (x1 - x0) / u.resolution_m * (y1 - y0) / u.resolution_m > 4_000_000:
         raise uw.at("resolution_m").error("the grid over the search area exceeds 4 million cells")
     # the grid must nest with the DEM's lattice (samples at 0, res, ..., cells from -res/2):
@@ -988,6 +996,7 @@ def scenario_from_dict(data: Any, *, source: str = "<scenario>", quick: bool = F
         )
     if quick and overrides:
         data = _merge(data, overrides)
+        where = _Where(source, note=" (in quick mode: the file with its quick: overrides merged)")
     scenario = _build(Scenario, data, where)
     scenario = dataclasses.replace(scenario, source=None if source.startswith("<") else source)
     validate(scenario, where)
@@ -1024,18 +1033,25 @@ def with_overrides(s: Scenario, assignments: dict[str, Any]) -> Scenario:
         parts = key.split(".")
         for part in parts[:-1]:
             if isinstance(node, list):
-                node = node[int(part)] if part.isdigit() and int(part) < len(node) else None
+                node = (
+                    node[int(part)]
+                    if (part.isascii() and part.isdigit()) and int(part) < len(node)
+                    else None
+                )
             else:
                 node = node.get(part) if isinstance(node, dict) else None
             if node is None:
-                raise ScenarioError(f"{s.source or s.name}: --param {key}: no field {part!r}")
+                where = f"{s.source or s.name}: --param {_printable(key)}"
+                raise ScenarioError(f"{where}: no field {_printable(part)!r}")
         last = parts[-1]
-        if isinstance(node, list) and last.isdigit() and int(last) < len(node):
+        if isinstance(node, list) and (last.isascii() and last.isdigit()) and int(last) < len(node):
             node[int(last)] = value
         elif isinstance(node, dict) and last in node:
             node[last] = value
         else:
-            raise ScenarioError(f"{s.source or s.name}: --param {key}: no field {last!r}")
+            raise ScenarioError(
+                f"{s.source or s.name}: --param {_printable(key)}: no field {_printable(last)!r}"
+            )
     return scenario_from_dict(data, source=s.source or "<scenario>")
 
 

@@ -25,8 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from scenarios.errors import RunFailure
 from scenarios.spec import ScenarioError
-from scenarios.strict_yaml import YamlInputError, load_yaml_text
+from scenarios.strict_yaml import YamlInputError, excerpt, load_yaml_text
 
 #: Metrics aggregated by a sweep (dotted paths into metrics.json).
 SWEEP_METRICS = (
@@ -95,7 +96,7 @@ def parse_params(items: Sequence[str]) -> dict[str, list[Any]]:
     out: dict[str, list[Any]] = {}
     for item in items:
         if "=" not in item:
-            raise ScenarioError(f"--param: need KEY=V1,V2,..., got {item!r}")
+            raise ScenarioError(f"--param: need KEY=V1,V2,..., got {excerpt(item)}")
         key, values = item.split("=", 1)
         key = key.strip()
         try:
@@ -238,7 +239,7 @@ def run_tasks(
             try:
                 out[futures[fut]] = (True, fut.result())
             except Exception as exc:  # reported, never dropped
-                out[futures[fut]] = (False, f"{type(exc).__name__}: {exc}")
+                out[futures[fut]] = (False, RunFailure(exc))
             if progress is not None:
                 progress(done, len(futures))
     finally:
@@ -277,6 +278,12 @@ def run_sweep(
 
     path = str(find_scenario(scenario))
     keys = list(params)
+    n_combos = math.prod(len(v) for v in params.values())
+    if n_combos * len(seeds) > MAX_SEEDS:
+        raise ScenarioError(
+            f"--param x --seeds: {n_combos} combinations x {len(seeds)} seeds is more than the "
+            f"{MAX_SEEDS} runs of one campaign"
+        )
     combos = [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*params.values())]
     base = prepare(path, quick=quick)
     for combo in combos:  # fail now, naming the field, not in a worker
@@ -297,7 +304,8 @@ def run_sweep(
         if ok:
             row["metrics"] = {m: _value(value, m) for m in SWEEP_METRICS}
         else:
-            row["error"] = value
+            row["error"] = str(value)
+            row["input_error"] = bool(getattr(value, "input_error", False))
         runs.append(row)
     runs.sort(key=lambda r: (r["combo"], r["seed"]))
     table = []

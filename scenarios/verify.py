@@ -127,7 +127,8 @@ def verify_result(
             row["expectations_met"] = bool(value.get("expectations", {}).get("met", False))
             row["expectation_failures"] = value.get("expectations", {}).get("failures", [])
         else:
-            row["error"] = value
+            row["error"] = str(value)
+            row["input_error"] = bool(getattr(value, "input_error", False))
         runs.append(row)
     return {
         "scenario": s.name,

@@ -53,6 +53,9 @@ CASES = [
         "reaches beyond",
     ),
     (_set("duration_s", 1e9), "duration_s", "a day"),
+    (_set("mission.speed_m_s", 1e-320), "mission.speed_m_s", "crawl"),
+    (_set("world.sun", {"irradiance_w_m2": 1e308}), "world.sun.irradiance_w_m2", "solar constant"),
+    (_set("world.sun", {"air_temperature_k": 1e6}), "world.sun.air_temperature_k", "extremes"),
     # names that escaped out/ or broke the report
     (_set("name", "../../../x"), "name", "not a name"),
     (_set("name", "a" * 10**6), "name", "characters, more than"),
@@ -278,3 +281,16 @@ def test_dems_that_inflate_beyond_the_limit_are_refused_before_decoding(
     path = _scenario_with_dem(tmp_path, name, writer)
     with pytest.raises(ScenarioError, match=rf"world\.terrain\.path: .*{reason}"):
         load_scenario(path)
+
+
+def test_a_failed_campaign_run_is_classified_as_bad_input_or_defect():
+    import json
+
+    from scenarios.errors import RunFailure
+
+    bad = RunFailure(ScenarioError("s.yaml: world.fires[0].position_m: on water"))
+    defect = RunFailure(ZeroDivisionError("division by zero"))
+    assert bad.input_error and not defect.input_error
+    assert bad == "ScenarioError: s.yaml: world.fires[0].position_m: on water"
+    assert json.loads(json.dumps({"e": defect})) == {"e": "ZeroDivisionError: division by zero"}
+    assert len(RunFailure(RuntimeError("x" * 10_000))) == 500

@@ -47,7 +47,7 @@ def test_quick_overrides_merge_into_the_file():
         (
             lambda d: d["fleet"][0]["sensors"]["uv"].update(rate_hz=-1),
             r"fleet\[0\].sensors.uv.rate_hz",
-            "> 0",
+            r"in \[0.01, 10\]",
         ),
         (lambda d: d["mission"].pop("search_area_m"), "mission.search_area_m", "required"),
         (
@@ -88,7 +88,7 @@ def test_quick_overrides_merge_into_the_file():
         (
             lambda d: d["fleet"][1]["sensors"]["ir"].update(rate_hz=30),
             r"fleet\[1\].sensors.ir.rate_hz",
-            "at most 10 Hz",
+            "0.1 s tick",
         ),
         (lambda d: d["fuser"].update(resolution_m=2.0), "fuser.resolution_m", "does not nest"),
         (lambda d: d["world"].update(sun={"elevation_deg": 95}), "world.sun", "elevation_deg"),

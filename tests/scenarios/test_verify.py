@@ -233,6 +233,15 @@ def test_cli_prints_the_claims_and_exits_1_on_a_failed_claim(tmp_path, capsys, m
     assert "FAILED run: seed 3: RuntimeError: boom" in capsys.readouterr().err
     assert (out / "verify.json").is_file()  # the campaign's results are still written
 
+    def bad_seed():  # a seed whose input is bad (a fire on water, say) is exit 2, not a defect
+        result = crashed()
+        result[0]["runs"][3]["input_error"] = True
+        return result
+
+    monkeypatch.setattr(verify, "run_verify", lambda *a, **k: bad_seed())
+    out = tmp_path / "bad_seed"
+    assert cli.main(["verify", "s", "--seeds", "0:20", "--quick", "--out", str(out)]) == 2
+
 
 def test_cli_exit_codes(tmp_path, capsys):
     data = _bundled_data("lossy_network")
