@@ -58,6 +58,7 @@ LIMITS: tuple[tuple[str, float | None, float, str], ...] = (
     ),
     ("world.fires[].diameter_m", None, 200.0, "a landscape fire front, not a detection target"),
     ("world.fires[].start_s", None, 86_400.0, "a day"),
+    ("world.fires[].fuel_search_m", None, 500.0, "work-size limit (the search around the fire)"),
     ("world.distractors[].size_m", None, 100.0, "larger than any false-alarm source modelled"),
     ("world.distractors[].yaw_deg", None, 360.0, "a full turn"),
     ("world.wind_m_s", None, 40.0, "above violent storm (Beaufort 11 ends at 32.6 m/s)"),
@@ -573,7 +574,11 @@ def _convert(tp: Any, value: Any, where: _Where) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise where.error(f"need a number, got {excerpt(value)}")
-        if not math.isfinite(float(value)):
+        try:
+            number = float(value)
+        except OverflowError:
+            raise where.error(f"{excerpt(value)} is too large for a number") from None
+        if not math.isfinite(number):
             raise where.error(f"need a finite number, got {excerpt(value)}")
         return float(value)
     if tp is str:

@@ -193,7 +193,9 @@ def load_dem(
             keys = list(data.files)
             key = "elevation_m" if "elevation_m" in keys else (keys[0] if len(keys) == 1 else None)
             if key is None:
-                raise TerrainError(f"{path}: needs an 'elevation_m' array (found {keys[:10]})")
+                found = repr(keys[:10])
+                found = found if len(found) <= 160 else found[:157] + "..."
+                raise TerrainError(f"{path}: needs an 'elevation_m' array (found {found})")
             z = _np_member(path, data, key)
             if resolution_m is None and "resolution_m" in keys:
                 r = _np_member(path, data, "resolution_m")
