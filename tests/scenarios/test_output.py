@@ -114,16 +114,23 @@ def test_folders_that_cannot_be_outputs_are_named(tmp_path):
         check_output("")
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_a_read_only_parent_is_refused_before_work(tmp_path):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o555)
-    try:
-        with pytest.raises(OutputError, match="cannot write"), claim_output(ro / "run", "run"):
-            pass
-    finally:
-        ro.chmod(0o755)
+def test_a_parent_that_refuses_writes_is_named_before_work(tmp_path, monkeypatch):
+    """Read-only folders cannot be made for root (who runs CI), so the refusal is injected
+    where the file system would give it: creating the lock file."""
+    import errno
+
+    real_open = os.open
+
+    def refusing(path, flags, *a):
+        if str(path).endswith(".firebench.lock"):
+            raise PermissionError(errno.EACCES, "Permission denied", str(path))
+        return real_open(path, flags, *a)
+
+    monkeypatch.setattr(os, "open", refusing)
+    with pytest.raises(OutputError, match=r"cannot write in .*Permission denied"):
+        with claim_output(tmp_path / "run", "run"):
+            raise AssertionError("work started")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_output_files_are_checked(tmp_path):
