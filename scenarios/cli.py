@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import os
+import stat
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -643,13 +644,19 @@ def check_environment(env: dict[str, str] | None = None) -> None:
     """
     env = os.environ if env is None else env
     gl = env.get("FIREBENCH_GL")
-    if gl is not None and gl.strip().lower() not in ("", "egl", "osmesa"):
+    if gl and gl.strip().lower() not in ("egl", "osmesa"):  # "" means unset, as render reads it
         raise EnvironmentProblem(f"FIREBENCH_GL={gl[:40]!r}: need egl or osmesa")
     mj = env.get("MUJOCO_GL")
     if mj is not None and mj.strip().lower() not in _MUJOCO_GL_VALUES:
         raise EnvironmentProblem(
             f"MUJOCO_GL={mj[:40]!r}: MuJoCo refuses it; use egl or osmesa (or unset it)"
         )
+
+
+def _ascii_path(p: Path) -> str:
+    """A path for a one-line message (control characters escaped)."""
+    text = str(p)
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode() for c in text)
 
 
 def _crash_log(args: argparse.Namespace, text: str) -> Path | None:
@@ -670,20 +677,23 @@ def _crash_log(args: argparse.Namespace, text: str) -> Path | None:
         except OutputError:
             pass
     tmp = Path(tempfile.gettempdir())
-    for folder in folders:
+    data = text.encode("utf-8", "backslashreplace")
+    for path in [f / CRASH_LOG for f in folders] + [tmp / f"{CRASH_LOG}.{os.getpid()}"]:
         try:
-            folder.mkdir(parents=True, exist_ok=True)
-            path = folder / CRASH_LOG
-            path.write_text(text, encoding="utf-8", errors="backslashreplace")
-            return path
+            path.parent.mkdir(parents=True, exist_ok=True)
+            # never through a link someone planted: O_NOFOLLOW, and a regular file only
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW, 0o644)
         except OSError:
             continue
-    try:
-        path = tmp / f"{CRASH_LOG}.{os.getpid()}"
-        path.write_text(text, encoding="utf-8", errors="backslashreplace")
-        return path
-    except OSError:
-        return None
+        try:
+            if stat.S_ISREG(os.fstat(fd).st_mode):
+                os.write(fd, data)
+                return path
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -727,7 +737,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except Exception as exc:
         log = _crash_log(args, traceback.format_exc())
-        where = f"; traceback in {log}" if log else ""
+        where = f"; traceback in {_ascii_path(log)}" if log else ""
         print(
             f"{command}: internal error (a defect in firebench, please report it): "
             f"{type(exc).__name__}: {excerpt(str(exc), 200)}{where}",

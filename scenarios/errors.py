@@ -52,3 +52,13 @@ class RunFailure(str):
         self = super().__new__(cls, text if len(text) <= 500 else text[:497] + "...")
         self.input_error = isinstance(exc, input_error_types())
         return self
+
+    def __reduce__(self):
+        """Pickle and copy as the text and the class, not as a bare ``str``."""
+        return (_restore_failure, (str(self), self.input_error))
+
+
+def _restore_failure(text: str, input_error: bool) -> RunFailure:
+    self = str.__new__(RunFailure, text)
+    self.input_error = input_error
+    return self

@@ -32,6 +32,8 @@ import json
 import os
 import shutil
 import signal
+import stat
+import threading
 import time
 import uuid
 from collections.abc import Iterator
@@ -90,9 +92,16 @@ class OutputClaim:
             json.dumps({"command": self.command, "pid": os.getpid(), "time_unix_s": time.time()})
         )
         _check_replaceable(self.target, "--out", _ascii(str(self.target), 120))
+        # SIGINT / SIGTERM are deferred (Python runs signal handlers in the main thread,
+        # whichever thread the kernel chose, so masking one thread would not do): a signal
+        # that arrives during the renames undoes them and is then delivered, so --out ends
+        # as it was, the contract of an interrupt.
+        pending: list[int] = []
+        handlers = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                handlers[sig] = signal.signal(sig, lambda signum, frame: pending.append(signum))
         old = None
-        blocked = {signal.SIGINT, signal.SIGTERM}
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
         try:
             if self.target.exists():
                 old = self.target.with_name(f".firebench-old-{uuid.uuid4().hex[:12]}")
@@ -103,9 +112,18 @@ class OutputClaim:
                 if old is not None:  # put the previous output back
                     old.rename(self.target)
                 raise
-            self.published = True
+            if pending:  # interrupted meanwhile: undo, then deliver the signal
+                self.target.rename(self.staging)
+                if old is not None:
+                    old.rename(self.target)
+                old = None
+            else:
+                self.published = True
         finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
+        if pending:
+            signal.raise_signal(pending[0])  # the restored handler raises (KeyboardInterrupt)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
         return self.target
@@ -126,7 +144,9 @@ def _check_replaceable(target: Path, option: str, shown: str) -> None:
         entries = [e.name for e in target.iterdir()]
     except OSError as exc:
         raise OutputError(f"{option} {shown}: cannot list the folder: {exc.strerror}") from None
-    if MARKER not in entries and set(entries) - {CRASH_LOG}:
+    log = target / CRASH_LOG
+    only_log = entries == [CRASH_LOG] and log.is_file() and not log.is_symlink()
+    if MARKER not in entries and entries and not only_log:
         listed = ", ".join(_ascii(e, 30) for e in sorted(entries)[:3])
         raise OutputError(
             f"{option} {shown}: the folder holds files firebench did not write "
@@ -201,6 +221,15 @@ def check_output(path: str | Path, option: str = "--out") -> Path:
         )
     if target == Path(target.anchor):
         raise OutputError(f"{option} {shown}: the root folder cannot be an output folder")
+    try:
+        here = Path.cwd()
+    except OSError:
+        here = None
+    if here is not None and (here == target or target in here.parents):
+        raise OutputError(
+            f"{option} {shown}: the folder you are in (or one above it); firebench replaces its "
+            "output folder, so name a folder below the current one"
+        )
     _check_replaceable(target, option, shown)
     return target
 
@@ -248,16 +277,27 @@ def _take_lock(lock: Path, option: str, shown: str) -> int:
     """
     for _ in range(20):
         try:
-            fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
+            fd = os.open(lock, os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW, 0o644)
         except OSError as exc:
+            why = "a symbolic link" if exc.errno == errno.ELOOP else exc.strerror or exc
             raise OutputError(
-                f"{option} {shown}: cannot write in {lock.parent}: {exc.strerror or exc}"
+                f"{option} {shown}: cannot lock in {_ascii(str(lock.parent))}: {why}"
             ) from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise OutputError(f"{option} {shown}: the lock {_ascii(str(lock))} is not a file")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        except OSError as exc:
+            if not isinstance(exc, BlockingIOError):
+                os.close(fd)
+                raise OutputError(
+                    f"{option} {shown}: the file system cannot lock files here "
+                    f"({exc.strerror or exc}); choose a local folder"
+                ) from None
             try:
-                pid = os.read(fd, 32).decode("ascii", "replace").strip() or "unknown"
+                raw = os.read(fd, 32).decode("ascii", "replace")
+                pid = "".join(c for c in raw if c.isdigit())[:10] or "unknown"
             finally:
                 os.close(fd)
             raise OutputError(
@@ -302,7 +342,7 @@ def claim_output(path: str | Path, command: str, option: str = "--out") -> Itera
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(
-            f"{option} {shown}: cannot create {target.parent}: {exc.strerror or exc}"
+            f"{option} {shown}: cannot create {_ascii(str(target.parent))}: {exc.strerror or exc}"
         ) from None
     digest = hashlib.sha256(target.name.encode("utf-8")).hexdigest()[:16]
     lock = target.parent / f".{digest}.firebench.lock"
@@ -313,7 +353,8 @@ def claim_output(path: str | Path, command: str, option: str = "--out") -> Itera
             staging.mkdir()
         except OSError as exc:
             raise OutputError(
-                f"{option} {shown}: cannot write in {target.parent}: {exc.strerror or exc}"
+                f"{option} {shown}: cannot write in {_ascii(str(target.parent))}: "
+                f"{exc.strerror or exc}"
             ) from None
         claim = OutputClaim(target=target, staging=staging, lock=lock, command=command)
         try:

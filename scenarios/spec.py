@@ -719,7 +719,7 @@ def validate(s: Scenario, where: _Where) -> None:
         try:  # the file's contents too, before any work (read again when the world is built)
             load_dem(p, resolution_m=t.resolution_m)
         except TerrainError as exc:
-            raise tw.at("path").error(str(exc)) from None
+            raise tw.at("path").error(_printable(str(exc), 400)) from None
     size = t.size_m
 
     def inside(w: _Where, xy, margin: float = 0.0) -> None:
@@ -901,7 +901,7 @@ def validate(s: Scenario, where: _Where) -> None:
         try:  # its contents too, before any work: read, and turned into the fuser's models
             fusion_models(load_calibration(cal_path))
         except SensorError as exc:
-            raise uw.at("calibration").error(str(exc)) from None
+            raise uw.at("calibration").error(_printable(str(exc), 400)) from None
         except (ValueError, TypeError, AttributeError, KeyError, IndexError) as exc:
             raise uw.at("calibration").error(
                 f"{cal_path}: its models cannot be built: {type(exc).__name__}: "

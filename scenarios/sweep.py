@@ -99,6 +99,8 @@ def parse_params(items: Sequence[str]) -> dict[str, list[Any]]:
             raise ScenarioError(f"--param: need KEY=V1,V2,..., got {excerpt(item)}")
         key, values = item.split("=", 1)
         key = key.strip()
+        if key in out:
+            raise ScenarioError(f"--param {excerpt(key)}: given twice; list its values once")
         try:
             out[key] = [load_yaml_text(v, f"--param {key}") for v in values.split(",")]
         except YamlInputError as exc:

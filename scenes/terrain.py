@@ -223,27 +223,75 @@ def load_dem(
         raise TerrainError(f"{path}: elevations must be numbers, got an array of {z.dtype}")
     if z.ndim != 2:
         raise TerrainError(f"{path}: elevations must be a 2D array, got shape {z.shape}")
+    zf = z.astype(np.float64)
+    if not np.all(np.isfinite(zf)):
+        raise TerrainError(f"{path}: non-finite elevations (NaN or infinity); fill them first")
+    if np.abs(zf).max(initial=0.0) > MAX_ELEVATION_M:
+        raise TerrainError(
+            f"{path}: elevations must lie within +-{MAX_ELEVATION_M:g} m (deeper than the "
+            "Mariana Trench or higher than Everest otherwise)"
+        )
     try:
-        return Terrain(z.astype(np.float64), resolution_m, origin_m)
+        return Terrain(zf, resolution_m, origin_m)
     except TerrainError as exc:
         raise TerrainError(f"{path}: {exc}") from exc
 
+
+MAX_ELEVATION_M = 11_000.0
+"""Largest elevation magnitude accepted, metres (Everest 8849 m, the Challenger Deep 10 935 m)."""
 
 MAX_DEM_BYTES = 256 << 20
 """Largest DEM file read, bytes (a 4096 x 4096 float64 grid is 128 MiB)."""
 
 
+def _npy_nbytes(f) -> int:
+    """The bytes an .npy stream's header declares (shape x item size), without reading it."""
+    version = np.lib.format.read_magic(f)
+    read = (
+        np.lib.format.read_array_header_1_0
+        if version == (1, 0)
+        else np.lib.format.read_array_header_2_0
+    )
+    shape, _, dtype = read(f)
+    return int(np.prod(shape, dtype=object)) * dtype.itemsize
+
+
 def _np_load(path: Path):
-    """``np.load`` without pickles; every way a file can be unreadable as one TerrainError."""
+    """``np.load`` without pickles; every way a file can be unreadable as one TerrainError.
+
+    The arrays' declared sizes are checked from their headers before anything is allocated:
+    a 200-byte .npy may declare 10^10 samples, and a small .npz may inflate to gigabytes.
+    """
     import io
     import zipfile
 
     size = path.stat().st_size
     if size > MAX_DEM_BYTES:
         raise TerrainError(f"{path}: {size} bytes, more than the {MAX_DEM_BYTES} read")
-    try:  # from memory: np.load leaks its file handle when a zip is corrupt
-        return np.load(io.BytesIO(path.read_bytes()), allow_pickle=False)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+    raw = path.read_bytes()
+    try:
+        if raw.startswith(b"\x93NUMPY"):
+            declared = [("array", _npy_nbytes(io.BytesIO(raw)))]
+        elif raw.startswith(b"PK"):
+            declared = []
+            with zipfile.ZipFile(io.BytesIO(raw)) as z:
+                for info in z.infolist():
+                    declared.append((info.filename, info.file_size))
+                    if info.file_size <= MAX_DEM_BYTES:
+                        with z.open(info) as member:
+                            declared.append((info.filename, _npy_nbytes(member)))
+        else:
+            declared = []
+        for name, nbytes in declared:
+            if nbytes > MAX_DEM_BYTES:
+                raise TerrainError(
+                    f"{path}: {name[:40]!r} holds {nbytes} bytes of data, more than the "
+                    f"{MAX_DEM_BYTES} read"
+                )
+        return np.load(io.BytesIO(raw), allow_pickle=False)  # from memory: no leaked handle
+    except TerrainError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, MemoryError, KeyError) as exc:
         raise TerrainError(f"{path}: cannot read as NumPy data ({_short(exc)})") from None
 
 
@@ -252,17 +300,8 @@ def _np_member(path: Path, data, key: str) -> np.ndarray:
     import zipfile
 
     try:
-        info = data.zip.getinfo(f"{key}.npy")
-    except (KeyError, AttributeError):
-        info = None
-    if info is not None and info.file_size > MAX_DEM_BYTES:  # a small zip can inflate to GBs
-        raise TerrainError(
-            f"{path}: member {key!r} is {info.file_size} bytes uncompressed, more than the "
-            f"{MAX_DEM_BYTES} read"
-        )
-    try:
         return np.asarray(data[key])
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, MemoryError) as exc:
         raise TerrainError(f"{path}: member {key!r} cannot be read ({_short(exc)})") from None
 
 

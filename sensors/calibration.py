@@ -352,6 +352,9 @@ def load_calibration(path: str | Path) -> Calibration:
             for key in ("p_d", "p_f"):
                 if pixel.get(key) is not None:
                     _probability(path, f"{name}.pixel.{key}", pixel[key])
+            for key in ("n_fire_px", "n_clear_px"):
+                if pixel.get(key) is not None:
+                    _count(path, f"{name}.pixel.{key}", pixel[key])
         out[name] = SensorCalibration(
             p_d=p_d,
             p_f=p_f,

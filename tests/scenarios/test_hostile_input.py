@@ -273,7 +273,7 @@ def _png_bomb(p):
 
 @pytest.mark.parametrize(
     ("name", "writer", "reason"),
-    [("dem.npz", _npz_bomb, "bytes uncompressed"), ("dem.png", _png_bomb, "samples, more than")],
+    [("dem.npz", _npz_bomb, "bytes of data"), ("dem.png", _png_bomb, "samples, more than")],
 )
 def test_dems_that_inflate_beyond_the_limit_are_refused_before_decoding(
     tmp_path, name, writer, reason
@@ -294,3 +294,23 @@ def test_a_failed_campaign_run_is_classified_as_bad_input_or_defect():
     assert bad == "ScenarioError: s.yaml: world.fires[0].position_m: on water"
     assert json.loads(json.dumps({"e": defect})) == {"e": "ZeroDivisionError: division by zero"}
     assert len(RunFailure(RuntimeError("x" * 10_000))) == 500
+
+
+def _npy_header_bomb(p):
+    header = {"descr": "<f8", "fortran_order": False, "shape": (100_000, 100_000)}
+    with open(p, "wb") as f:
+        np.lib.format.write_array_header_1_0(f, header)  # 10^10 samples declared, none stored
+
+
+def _huge_elevations(p):
+    np.save(p, np.full((201, 201), 1e308))
+
+
+@pytest.mark.parametrize(
+    ("writer", "reason"),
+    [(_npy_header_bomb, "holds 80000000000 bytes"), (_huge_elevations, "Mariana")],
+)
+def test_dems_declaring_too_much_or_absurd_heights_are_named(tmp_path, writer, reason):
+    path = _scenario_with_dem(tmp_path, "dem.npy", writer)
+    with pytest.raises(ScenarioError, match=rf"world\.terrain\.path: .*{reason}"):
+        load_scenario(path)

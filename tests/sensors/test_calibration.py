@@ -143,6 +143,10 @@ def _saved(tmp_path):
             r"uv\.p_f must be a number in \[0, 1\], got '0\.05'",
         ),
         (lambda d: d["ir"].update(range=7), r"ir\.range must be an object"),
+        (
+            lambda d: d["ir"].update(pixel={"p_d": 0.5, "n_fire_px": -3}),
+            r"ir\.pixel\.n_fire_px must be an integer >= 0",
+        ),
     ],
 )
 def test_hostile_calibration_values_are_named(tmp_path, mutate, message):
