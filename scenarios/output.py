@@ -100,33 +100,40 @@ class OutputClaim:
         handlers = {}
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
+                if signal.getsignal(sig) in (signal.SIG_IGN, None):
+                    continue  # ignored (nohup, a background job): it cannot interrupt
                 handlers[sig] = signal.signal(sig, lambda signum, frame: pending.append(signum))
-        old = None
         try:
-            if self.target.exists():
-                old = self.target.with_name(f".firebench-old-{uuid.uuid4().hex[:12]}")
-                self.target.rename(old)
-            try:
-                self.staging.rename(self.target)
-            except OSError:
-                if old is not None:  # put the previous output back
-                    old.rename(self.target)
-                raise
-            if pending:  # interrupted meanwhile: undo, then deliver the signal
-                self.target.rename(self.staging)
-                if old is not None:
-                    old.rename(self.target)
-                old = None
-            else:
-                self.published = True
+            old = self._swap(undo_if=pending)
         finally:
             for sig, handler in handlers.items():
                 signal.signal(sig, handler)
         if pending:
             signal.raise_signal(pending[0])  # the restored handler raises (KeyboardInterrupt)
+            old = self._swap(undo_if=[])  # it did not raise: the command goes on, so publish
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
         return self.target
+
+    def _swap(self, undo_if: list[int]) -> Path | None:
+        """The two renames; undone when ``undo_if`` is non-empty by then. The old folder."""
+        old = None
+        if self.target.exists():
+            old = self.target.with_name(f".firebench-old-{uuid.uuid4().hex[:12]}")
+            self.target.rename(old)
+        try:
+            self.staging.rename(self.target)
+        except OSError:
+            if old is not None:  # put the previous output back
+                old.rename(self.target)
+            raise
+        if undo_if:  # interrupted meanwhile: undo, the signal is delivered by the caller
+            self.target.rename(self.staging)
+            if old is not None:
+                old.rename(self.target)
+            return None
+        self.published = True
+        return old
 
 
 def _check_replaceable(target: Path, option: str, shown: str) -> None:

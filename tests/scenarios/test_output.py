@@ -313,12 +313,27 @@ def test_a_signal_during_publish_undoes_it(tmp_path, monkeypatch):
         return out
 
     monkeypatch.setattr(type(target), "rename", rename_then_signal)
-    with pytest.raises(KeyboardInterrupt), claim_output(target, "run") as claim:
-        (claim.staging / "metrics.json").write_text('{"new": true}')
-        claim.publish()
+    # a background job inherits SIGINT ignored; a terminal gives Python's default handler
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt), claim_output(target, "run") as claim:
+            (claim.staging / "metrics.json").write_text('{"new": true}')
+            claim.publish()
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert _tree(target) == before
     assert (target / "metrics.json").read_text() == '{"old": true}'
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+    # with SIGINT ignored (nohup), the signal cannot interrupt: the output is published
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with claim_output(target, "run") as claim:
+            (claim.staging / "metrics.json").write_text('{"new": true}')
+            claim.publish()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert (target / "metrics.json").read_text() == '{"new": true}'
 
 
 def test_the_current_folder_is_never_an_output(tmp_path, monkeypatch):
