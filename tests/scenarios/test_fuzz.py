@@ -113,6 +113,18 @@ def mutated_bytes(draw, original: bytes):
     return bytes(raw)
 
 
+def _read_or_refused(load, path, error, *, printable: bool = False) -> None:
+    """The contract of a file reader: ``load(path)`` succeeds, or raises ``error`` naming
+    the file in a short (and, for scenarios, printable) message."""
+    try:
+        load(path)
+    except error as exc:
+        msg = str(exc)
+        assert msg.startswith(str(path)) and len(msg) < 600, msg
+        if printable:
+            assert msg.isprintable(), msg  # no control characters or raw input echoed
+
+
 _PFT = bundled()["paper_field_test"].read_bytes()
 
 
@@ -121,11 +133,7 @@ _PFT = bundled()["paper_field_test"].read_bytes()
 def test_any_mutated_scenario_file_is_read_or_refused(tmp_path_factory, raw):
     path = tmp_path_factory.mktemp("fuzz") / "s.yaml"
     path.write_bytes(raw)
-    try:
-        load_scenario(path)
-    except ScenarioError as exc:
-        assert str(exc).startswith(str(path)) and len(str(exc)) < 600, str(exc)
-        assert str(exc).isprintable(), str(exc)
+    _read_or_refused(load_scenario, path, ScenarioError, printable=True)
 
 
 def _npz_bytes():
@@ -139,10 +147,7 @@ def _npz_bytes():
 def test_any_mutated_dem_is_read_or_refused(tmp_path_factory, raw, ext):
     path = tmp_path_factory.mktemp("dem") / f"dem{ext}"
     path.write_bytes(raw)
-    try:
-        load_dem(path, resolution_m=2.0)
-    except TerrainError as exc:
-        assert str(exc).startswith(str(path)) and len(str(exc)) < 600, str(exc)
+    _read_or_refused(lambda p: load_dem(p, resolution_m=2.0), path, TerrainError)
 
 
 _CAL = json.loads(REFERENCE_CALIBRATION.read_text())
@@ -172,10 +177,7 @@ def test_any_mutated_calibration_is_read_or_refused(tmp_path_factory, doc):
     except (ValueError, TypeError):
         return  # not JSON-encodable (a lone surrogate is): covered by the bytes fuzz
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
-    try:
-        load_calibration(path)
-    except SensorError as exc:
-        assert str(exc).startswith(str(path)) and len(str(exc)) < 600, str(exc)
+    _read_or_refused(load_calibration, path, SensorError)
 
 
 @FUZZ
@@ -183,10 +185,7 @@ def test_any_mutated_calibration_is_read_or_refused(tmp_path_factory, doc):
 def test_any_mutated_calibration_file_is_read_or_refused(tmp_path_factory, raw):
     path = tmp_path_factory.mktemp("calb") / "calibration.json"
     path.write_bytes(raw)
-    try:
-        load_calibration(path)
-    except SensorError as exc:
-        assert str(exc).startswith(str(path)) and len(str(exc)) < 600, str(exc)
+    _read_or_refused(load_calibration, path, SensorError)
 
 
 # ---------------------------------------------------------------- through the command line
