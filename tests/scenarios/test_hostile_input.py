@@ -192,12 +192,18 @@ def test_bad_option_values_exit_2_with_one_line(argv, words, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
-def test_a_bad_calibration_file_is_named_as_fuser_calibration(tmp_path):
-    (tmp_path / "cal.json").write_text('{"uv": {"p_d": true}}')
+def _scenario_with_calibration(tmp_path, text):
+    """A scenario file whose fuser reads ``cal.json`` holding ``text``."""
+    (tmp_path / "cal.json").write_text(text)
     data = _base()
     data["fuser"]["calibration"] = "cal.json"
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_a_bad_calibration_file_is_named_as_fuser_calibration(tmp_path):
+    path = _scenario_with_calibration(tmp_path, '{"uv": {"p_d": true}}')
     with pytest.raises(ScenarioError, match=r"s\.yaml: fuser\.calibration: .*cal\.json: "):
         load_scenario(path)
 
@@ -252,11 +258,7 @@ def test_calibration_contents_the_models_cannot_use_are_named_before_work(tmp_pa
 
     doc = json.loads(REFERENCE_CALIBRATION.read_text())
     mutate(doc)
-    (tmp_path / "cal.json").write_text(json.dumps(doc))
-    data = _base()
-    data["fuser"]["calibration"] = "cal.json"
-    path = tmp_path / "s.yaml"
-    path.write_text(yaml.safe_dump(data))
+    path = _scenario_with_calibration(tmp_path, json.dumps(doc))
     with pytest.raises(ScenarioError, match=r"s\.yaml: fuser\.calibration: .*cal\.json"):
         load_scenario(path)
 
