@@ -327,6 +327,8 @@ class MissionLog:
     readings: dict = field(default_factory=lambda: {"uv": [], "ir": [], "visual": []})
     status_changes: list = field(default_factory=list)  # (time_s, alarm id, status)
     fire_truth: list = field(default_factory=list)  # (time_s, {fire id: (3,) centre or None})
+    # (time_s, {fire id: (n, 2) float32 centres of its burning cells}), at fire_truth's times
+    fire_cells: list = field(default_factory=list)
     ignitions: dict = field(default_factory=dict)  # fire id -> (x, y) used (fuel search)
     paths: dict = field(default_factory=dict)  # vehicle -> list of (t, x, y, z)
     snapshots: list = field(default_factory=list)  # (time_s, label, probability, footprint)
@@ -892,6 +894,17 @@ class _Mission:
                     {
                         f.fire_id: (np.asarray(f.centre_m, float).copy() if f.burning else None)
                         for f in fires
+                    },
+                )
+            )
+            log.fire_cells.append(
+                (
+                    t,
+                    {
+                        f.config.fire_id: np.asarray(
+                            f.spread.burning_cells_xy(self.world.time_s), np.float32
+                        )
+                        for f in self.world.fires
                     },
                 )
             )

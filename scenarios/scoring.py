@@ -2,10 +2,14 @@
 
 Pure functions of the :class:`scenarios.mission.MissionLog` (and, for the grid, of arrays):
 
-* **alarms**: each alarm is matched to the nearest true fire within ``MATCH_RADIUS_M`` of its
-  last position estimate (the fire's burning centre at that time); an alarm matched to no fire
-  is a false alarm. ``error_m`` over time is the distance from each evaluation's estimate to
-  its fire's centre at that evaluation.
+* **alarms**: each alarm is matched to the nearest true fire whose burning footprint comes
+  within ``MATCH_RADIUS_M`` of its last position estimate (the distance to a fire is the
+  smaller of those to its burning centre and to its nearest burning cell, at that time); an
+  alarm matched to no fire is a false alarm. A spreading front tens of metres across breaks
+  into several alarm regions, each on the front: they are that fire's alarms, not false
+  ones, however far they lie from its centre. ``error_m`` over time is the distance from
+  each evaluation's estimate to its fire's centre at that evaluation: a point-fire metric,
+  which for such a fragment measures how far it lies from the centre of the whole fire.
 * **detection**: ``time_to_first_alarm_s`` (from the first ignition to the first alarm that
   matches a fire), ``time_to_confirm_s`` (to the first confirmation of such an alarm),
   ``final_error_m`` (largest error of the confirmed true alarms at the end),
@@ -114,7 +118,7 @@ def sensor_rates(readings: list[tuple[float, bool, bool]]) -> dict[str, Any]:
 
 
 def _truth_at(fire_truth: list, time_s: float) -> dict:
-    """The recorded fire centres nearest before ``time_s`` (the first record if none)."""
+    """The record (fire centres, or burning cells) at or before ``time_s`` (else the first)."""
     best = fire_truth[0][1] if fire_truth else {}
     for t, centres in fire_truth:
         if t > time_s + 1e-9:
@@ -123,15 +127,34 @@ def _truth_at(fire_truth: list, time_s: float) -> dict:
     return best
 
 
-def _nearest(centres: dict, xy: np.ndarray) -> tuple[str | None, float]:
+def _nearest(centres: dict, xy: np.ndarray, cells: dict | None = None) -> tuple[str | None, float]:
+    """The burning fire nearest ``xy`` and its distance (centre or nearest burning cell)."""
     best, dist = None, math.inf
     for fid, c in centres.items():
         if c is None:
             continue
         d = float(np.hypot(*(np.asarray(c[:2]) - xy[:2])))
+        burning = None if cells is None else cells.get(fid)
+        if burning is not None and len(burning):
+            gap = np.asarray(burning, np.float64) - np.asarray(xy[:2], np.float64)
+            d = min(d, float(np.sqrt(np.min(np.einsum("ij,ij->i", gap, gap)))))
         if d < dist:
             best, dist = fid, d
     return best, dist
+
+
+def match_fire(
+    fire_truth: list, fire_cells: list | None, time_s: float, xy: np.ndarray
+) -> str | None:
+    """The fire an estimate at ``xy`` (world m) at ``time_s`` belongs to, or None (false).
+
+    ``fire_truth`` and ``fire_cells`` are the mission log's records (``fire_cells`` may be
+    empty or None: then only the centres count). The nearest burning fire within
+    ``MATCH_RADIUS_M`` of its centre or of any of its burning cells (module docstring).
+    """
+    cells = _truth_at(fire_cells, time_s) if fire_cells else None
+    fid, dist = _nearest(_truth_at(fire_truth, time_s), np.asarray(xy, float), cells)
+    return fid if dist <= MATCH_RADIUS_M else None
 
 
 def score(log) -> dict[str, Any]:
@@ -160,8 +183,7 @@ def score(log) -> dict[str, Any]:
         t_last, mean, cov, _, _ = a.history[-1]
         mean = np.asarray(mean, float)
         cov = np.asarray(cov, float)
-        fid, dist = _nearest(_truth_at(log.fire_truth, t_last), mean)
-        matched = fid if dist <= MATCH_RADIUS_M else None
+        matched = match_fire(log.fire_truth, getattr(log, "fire_cells", None), t_last, mean)
         errors = []
         if matched is not None:
             for t, m_t, _, _, _ in a.history:

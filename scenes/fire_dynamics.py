@@ -526,6 +526,20 @@ class CellularFireSpread:
     The front needs ``residence_s`` of at least ``1.5 d / ROS`` (flame depth ``ROS residence``
     of 1.5 cells): measured, the front runs at 0.96 ``ROS`` there, 0.78 at ``1.25 d / ROS``,
     and dies out at ``1 d / ROS``; choose ``cell_m <= base_rate_m_s * residence_s / 1.5``.
+
+    Slower fuels burn longer per cell: a cell of fuel factor ``f < 1`` burns ``residence_s /
+    f`` (:attr:`cell_residence_s`; factors >= 1 keep ``residence_s``), so that the flaming
+    band keeps the reference fuel's depth ``base_rate_m_s * residence_s`` in every fuel and
+    the criterion above holds wherever it holds for ``f = 1``. A real front is far thinner
+    than a cell (timber litter, Anderson's fuel model 8: about 0.5 m/min (Anderson 1982,
+    INT-GTR-122) with a flame residence of ``384 / sigma`` min, about 12 s at ``sigma`` = 2000
+    ft^-1 (Anderson 1969, INT-RP-69): a band of about 0.1 m), so the lattice can only keep a
+    band of at least 1.5 cells and has to hold each cell for the time its slower front takes
+    to cross that band. With one ``residence_s`` for all fuels, forest-floor litter (``f`` =
+    0.3 of 0.03 m/s, ``1.5 d / ROS`` = 167 s against 60 s) put out every fire lit in it
+    within two minutes: a numerical extinction, not a physical one (such fires creep on). The
+    band, and with it the burning area, is then deeper than the real one by the same factor
+    as for the reference fuel; that overstatement is the lattice's, whatever the fuel.
     (The memoryless rule, igniting with probability ``1 - exp(-ROS dt / d)`` each step, was
     measured to run 4.5 x faster than ``ROS`` and, once rescaled, to need ``residence_s >= 4 d
     / ROS``: 0.86 ``ROS`` at ``2 d / ROS``, extinction at ``1 d / ROS``.)
@@ -547,6 +561,7 @@ class CellularFireSpread:
         shape: ``(ny, nx)``.
         elevation_m: (ny, nx) float64 terrain elevation at the cell centres, metres.
         fuel_factor: (ny, nx) float64 relative fuel.
+        cell_residence_s: (ny, nx) float64 how long each cell burns once ignited, seconds.
         time_s: the time up to which the ignitions are settled, seconds (starts at 0).
 
     Args:
@@ -560,7 +575,8 @@ class CellularFireSpread:
         wind_m_s: (2,) wind (towards which it blows) east and north, metres per second.
         base_rate_m_s: ROS on flat ground, no wind, fuel factor 1, metres per second (> 0;
             0.02-0.05 for grass).
-        residence_s: how long a cell burns, seconds (> 0).
+        residence_s: how long a cell of fuel factor >= 1 burns, seconds (> 0); a cell of
+            factor ``f < 1`` burns ``residence_s / f`` (above).
         wind_coefficient_s_m: ``c_w``, seconds per metre (>= 0).
         internal_step_s: bucket width of the solver, seconds (> 0); default half the shortest
             mean link delay.
@@ -618,6 +634,11 @@ class CellularFireSpread:
         for a in (centres, elevation, fuel):
             a.setflags(write=False)
         self._centres = centres
+        # the flaming band keeps the reference fuel's depth in slower fuels (class docstring)
+        with np.errstate(divide="ignore"):
+            stay = np.where(fuel > 0.0, self.residence_s / np.minimum(fuel, 1.0), self.residence_s)
+        stay.setflags(write=False)
+        self.cell_residence_s = stay
 
         rng_own = _rng("spread.rng", rng)
         gamma = rng_own.gamma(_DELAY_GAMMA_SHAPE, 1.0 / _DELAY_GAMMA_SHAPE, (8, ny, nx))
@@ -637,7 +658,7 @@ class CellularFireSpread:
             if mean_delay.size:
                 fastest = min(fastest, float(mean_delay.min()))
             tau = mean_delay * gamma[k][src]
-            self._tau[k][src] = np.where(tau < self.residence_s, tau, np.inf)
+            self._tau[k][src] = np.where(tau < stay[src], tau, np.inf)  # caught while burning
         if internal_step_s is None:
             self.internal_step_s = 0.5 * fastest if math.isfinite(fastest) else 1.0
         else:
@@ -791,14 +812,14 @@ class CellularFireSpread:
         return self._ign <= t
 
     def burning(self, time_s: float) -> np.ndarray:
-        """(ny, nx) bool: cells burning at ``time_s`` (ignited, within ``residence_s``)."""
+        """(ny, nx) bool: cells burning at ``time_s`` (ignited, within their residence)."""
         t = self._at(time_s, "burning.time_s")
-        return (self._ign <= t) & (t < self._ign + self.residence_s)
+        return (self._ign <= t) & (t < self._ign + self.cell_residence_s)
 
     def burnt(self, time_s: float) -> np.ndarray:
         """(ny, nx) bool: cells burnt out by ``time_s``."""
         t = self._at(time_s, "burnt.time_s")
-        return self._ign + self.residence_s <= t
+        return self._ign + self.cell_residence_s <= t
 
     def burning_cells_xy(self, time_s: float) -> np.ndarray:
         """(n, 2) float64 world ENU centres (metres) of the cells burning at ``time_s``."""

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from scenarios import scoring
 from scenarios.scoring import (
     auroc,
     brier_score,
@@ -65,3 +66,24 @@ def test_sensor_rates_and_expectations():
         "detection.time_to_confirm_s: null (not measured in this run), expected in [None, 60]",
         "grid.x: no such metric",
     ]
+
+
+def test_an_alarm_on_a_wide_front_is_that_fires_however_far_from_its_centre():
+    """A burning ring of radius 30 m: its centre lies in the burnt-out middle."""
+    ang = np.linspace(0.0, 2.0 * np.pi, 400, endpoint=False)
+    ring = np.stack([200.0 + 30.0 * np.cos(ang), 200.0 + 30.0 * np.sin(ang)], -1)
+    truth = [(0.0, {"a": np.array([200.0, 200.0, 0.0]), "b": None}), (10.0, {"a": None, "b": None})]
+    cells = [(0.0, {"a": ring.astype(np.float32), "b": np.zeros((0, 2), np.float32)})]
+    on_front = np.array([229.0, 203.0])  # 29 m from the centre, on the ring
+    assert scoring.match_fire(truth, cells, 5.0, on_front) == "a"
+    assert scoring.match_fire(truth, None, 5.0, on_front) is None  # by centre alone: false
+    beyond = np.array([200.0 + 30.0 + scoring.MATCH_RADIUS_M + 0.5, 200.0])
+    assert scoring.match_fire(truth, cells, 5.0, beyond) is None
+    inside = np.array([200.0 + 30.0 + scoring.MATCH_RADIUS_M - 0.5, 200.0])
+    assert scoring.match_fire(truth, cells, 5.0, inside) == "a"
+    assert scoring.match_fire(truth, cells, 10.0, on_front) is None  # the fire is out by then
+    # the nearest of two fires wins, by their footprints
+    two = [(0.0, {"a": np.array([200.0, 200.0, 0.0]), "b": np.array([262.0, 200.0, 0.0])})]
+    two_cells = [(0.0, {"a": ring, "b": np.array([[262.0, 200.0]])})]
+    assert scoring.match_fire(two, two_cells, 0.0, np.array([236.0, 200.0])) == "a"
+    assert scoring.match_fire(two, two_cells, 0.0, np.array([252.0, 200.0])) == "b"

@@ -181,6 +181,46 @@ def test_spread_radius_grows_at_the_base_rate_on_flat_uniform_fuel():
     assert abs(slopes.mean() - 1.0) < 0.04, slopes
 
 
+def test_a_slow_fuel_keeps_burning_and_spreads_at_its_own_rate():
+    """Fuel factor 0.3: the front creeps at 0.3 x base instead of going out (class docstring).
+
+    With one residence for every fuel, ``1.5 d / ROS`` = 100 s here against 60 s, and the
+    fire died within minutes (a numerical extinction). Each cell now burns ``60 / 0.3`` s; the
+    equivalent radius of the burnt area grows at 0.3 x base within the 6 % per seed and 4 %
+    in the mean of the uniform-fuel test (radii of 12-45 cells).
+    """
+    base, f = 0.05, 0.3
+    times = np.linspace(800.0, 3000.0, 7)
+    slopes = []
+    for seed in range(4):
+        fire = CellularFireSpread(
+            _flat(121),
+            np.random.default_rng(seed),
+            base_rate_m_s=base,
+            residence_s=60.0,
+            fuel_factor=np.full((121, 121), f),
+        )
+        assert np.all(fire.cell_residence_s == pytest.approx(60.0 / f))
+        fire.ignite((60.5, 60.5), 2.0, 0.0)
+        radii = [_radius(fire.ignited(t)) for t in times]
+        slopes.append(np.polyfit(times, radii, 1)[0])
+        assert fire.burning(times[-1]).sum() > 100  # a ring still burns at the end
+        age = times[-1] - fire.ignition_time_s[fire.burning(times[-1])]
+        assert age.max() < 60.0 / f and age.max() > 60.0  # held longer than a grass cell
+    slopes = np.array(slopes) / (f * base)
+    assert np.all(np.abs(slopes - 1.0) < 0.06), slopes
+    assert abs(slopes.mean() - 1.0) < 0.04, slopes
+
+
+def test_fuel_factors_above_one_keep_the_reference_residence():
+    fuel = np.where(np.arange(40)[None, :] < 20, 1.5, 0.5) * np.ones((40, 1))
+    fire = CellularFireSpread(
+        _flat(40), np.random.default_rng(0), residence_s=60.0, fuel_factor=fuel
+    )
+    assert np.all(fire.cell_residence_s[:, :20] == 60.0)
+    assert np.all(fire.cell_residence_s[:, 20:] == 120.0)
+
+
 def test_wind_pushes_the_fire_downwind():
     n = 161
     fire = CellularFireSpread(
