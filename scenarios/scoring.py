@@ -2,14 +2,15 @@
 
 Pure functions of the :class:`scenarios.mission.MissionLog` (and, for the grid, of arrays):
 
-* **alarms**: each alarm is matched to the nearest true fire whose burning footprint comes
-  within ``MATCH_RADIUS_M`` of its last position estimate (the distance to a fire is the
-  smaller of those to its burning centre and to its nearest burning cell, at that time); an
-  alarm matched to no fire is a false alarm. A spreading front tens of metres across breaks
-  into several alarm regions, each on the front: they are that fire's alarms, not false
-  ones, however far they lie from its centre. ``error_m`` over time is the distance from
-  each evaluation's estimate to its fire's centre at that evaluation: a point-fire metric,
-  which for such a fragment measures how far it lies from the centre of the whole fire.
+* **alarms**: each alarm is matched to the nearest burning fire (at the time of its last
+  position estimate) whose centre lies within ``MATCH_RADIUS_M`` of that estimate, or one of
+  whose burning cells lies within ``FRONT_MATCH_RADIUS_M``; an alarm matched to no fire is a
+  false alarm. A spreading front tens of metres across breaks into several alarm regions,
+  each on the front: they are that fire's alarms, not false ones, however far they lie from
+  its centre. ``error_m`` over time is the distance from each evaluation's estimate to its
+  fire's centre at that evaluation: a point-fire metric, which for such a fragment measures
+  how far it lies from the centre of the whole fire (so a confirmed fragment counts in
+  ``final_error_m`` and the NEES).
 * **detection**: ``time_to_first_alarm_s`` (from the first ignition to the first alarm that
   matches a fire), ``time_to_confirm_s`` (to the first confirmation of such an alarm),
   ``final_error_m`` (largest error of the confirmed true alarms at the end),
@@ -36,6 +37,11 @@ from typing import Any
 import numpy as np
 
 MATCH_RADIUS_M = 15.0
+# An alarm on a front sits on it: in spreading_fire (full, seed 14) the 58 alarms of a 60 m
+# ring lay 0.1-6.3 m from its nearest burning cell (median 1.5 m), 6.5-40 m from its centre.
+# Half of MATCH_RADIUS_M, so that for a compact fire (radius <= 7.5 m: every static fire in
+# the bundled scenarios) the footprint rule matches nothing the centre rule does not.
+FRONT_MATCH_RADIUS_M = 7.5
 ECE_BINS = 10
 _EPS = 1e-12
 
@@ -128,16 +134,21 @@ def _truth_at(fire_truth: list, time_s: float) -> dict:
 
 
 def _nearest(centres: dict, xy: np.ndarray, cells: dict | None = None) -> tuple[str | None, float]:
-    """The burning fire nearest ``xy`` and its distance (centre or nearest burning cell)."""
+    """The burning fire nearest ``xy`` and its distance in match radii (module docstring).
+
+    The distance to a fire is the smaller of ``|xy - centre| / MATCH_RADIUS_M`` and ``|xy -
+    nearest burning cell| / FRONT_MATCH_RADIUS_M``: at most 1 for a match.
+    """
     best, dist = None, math.inf
     for fid, c in centres.items():
         if c is None:
             continue
-        d = float(np.hypot(*(np.asarray(c[:2]) - xy[:2])))
+        d = float(np.hypot(*(np.asarray(c[:2]) - xy[:2]))) / MATCH_RADIUS_M
         burning = None if cells is None else cells.get(fid)
         if burning is not None and len(burning):
             gap = np.asarray(burning, np.float64) - np.asarray(xy[:2], np.float64)
-            d = min(d, float(np.sqrt(np.min(np.einsum("ij,ij->i", gap, gap)))))
+            near = float(np.sqrt(np.min(np.einsum("ij,ij->i", gap, gap))))
+            d = min(d, near / FRONT_MATCH_RADIUS_M)
         if d < dist:
             best, dist = fid, d
     return best, dist
@@ -149,12 +160,13 @@ def match_fire(
     """The fire an estimate at ``xy`` (world m) at ``time_s`` belongs to, or None (false).
 
     ``fire_truth`` and ``fire_cells`` are the mission log's records (``fire_cells`` may be
-    empty or None: then only the centres count). The nearest burning fire within
-    ``MATCH_RADIUS_M`` of its centre or of any of its burning cells (module docstring).
+    empty or None: then only the centres count). The nearest burning fire whose centre lies
+    within ``MATCH_RADIUS_M``, or one of whose burning cells lies within
+    ``FRONT_MATCH_RADIUS_M`` (module docstring).
     """
     cells = _truth_at(fire_cells, time_s) if fire_cells else None
     fid, dist = _nearest(_truth_at(fire_truth, time_s), np.asarray(xy, float), cells)
-    return fid if dist <= MATCH_RADIUS_M else None
+    return fid if dist <= 1.0 else None
 
 
 def score(log) -> dict[str, Any]:

@@ -495,6 +495,22 @@ class FireState:
 # =========================================================================== spread
 
 
+def _cell_residence(fuel: np.ndarray, residence_s: float) -> np.ndarray:
+    """Each cell's burning time, seconds (:class:`CellularFireSpread`).
+
+    ``residence_s / f``, ``f`` the slowest flammable fuel factor among the cell and its 8
+    neighbours, capped at 1.
+    """
+    ny, nx = fuel.shape
+    pad = np.full((ny + 2, nx + 2), np.inf)
+    pad[1:-1, 1:-1] = np.where(fuel > 0.0, fuel, np.inf)
+    slowest = np.full((ny, nx), np.inf)
+    for dr in (0, 1, 2):
+        for dc in (0, 1, 2):
+            slowest = np.minimum(slowest, pad[dr : dr + ny, dc : dc + nx])
+    return residence_s / np.minimum(slowest, 1.0)  # no flammable cell about it: residence_s
+
+
 class CellularFireSpread:
     """Seeded stochastic cellular fire spread on its own square grid over a terrain.
 
@@ -515,31 +531,39 @@ class CellularFireSpread:
 
     Spread is first-passage growth with random ignition delays: when cell ``i`` ignites at
     ``t_i``, neighbour ``j`` (distance ``d_ij``, flammable, not yet ignited) ignites at
-    ``t_i + tau_ij`` unless another neighbour ignites it first, provided ``tau_ij <
-    residence_s`` (it must catch while ``i`` burns). ``tau_ij = k d_ij / ROS_ij * G_ij``,
-    ``G_ij ~ Gamma(9, 1/9)`` (mean 1, coefficient of variation 1/3) drawn once per link at
-    construction, and ``k = 1.326`` compensates the speed-up of first-passage growth (the
-    fastest of many random paths wins), so that on flat uniform fuel without wind the burnt
-    area's equivalent radius grows at ``base_rate_m_s`` (the 8-neighbour lattice leaves the
-    diagonals about 3.5 % ahead of the axes).
+    ``t_i + tau_ij`` unless another neighbour ignites it first, provided ``tau_ij`` is under
+    ``i``'s burning time (it must catch while ``i`` burns; below).
+    ``tau_ij = k d_ij / ROS_ij * G_ij``, ``G_ij ~ Gamma(9, 1/9)`` (mean 1, coefficient of
+    variation 1/3) drawn once per link at construction, and ``k = 1.326`` compensates the
+    speed-up of first-passage growth (the fastest of many random paths wins), so that on
+    flat uniform fuel without wind the burnt area's equivalent radius grows at
+    ``base_rate_m_s`` (the 8-neighbour lattice leaves the diagonals about 3.5 % ahead of the
+    axes).
 
     The front needs ``residence_s`` of at least ``1.5 d / ROS`` (flame depth ``ROS residence``
     of 1.5 cells): measured, the front runs at 0.96 ``ROS`` there, 0.78 at ``1.25 d / ROS``,
     and dies out at ``1 d / ROS``; choose ``cell_m <= base_rate_m_s * residence_s / 1.5``.
 
-    Slower fuels burn longer per cell: a cell of fuel factor ``f < 1`` burns ``residence_s /
-    f`` (:attr:`cell_residence_s`; factors >= 1 keep ``residence_s``), so that the flaming
-    band keeps the reference fuel's depth ``base_rate_m_s * residence_s`` in every fuel and
-    the criterion above holds wherever it holds for ``f = 1``. A real front is far thinner
-    than a cell (timber litter, Anderson's fuel model 8: about 0.5 m/min (Anderson 1982,
-    INT-GTR-122) with a flame residence of ``384 / sigma`` min, about 12 s at ``sigma`` = 2000
-    ft^-1 (Anderson 1969, INT-RP-69): a band of about 0.1 m), so the lattice can only keep a
-    band of at least 1.5 cells and has to hold each cell for the time its slower front takes
-    to cross that band. With one ``residence_s`` for all fuels, forest-floor litter (``f`` =
-    0.3 of 0.03 m/s, ``1.5 d / ROS`` = 167 s against 60 s) put out every fire lit in it
-    within two minutes: a numerical extinction, not a physical one (such fires creep on). The
-    band, and with it the burning area, is then deeper than the real one by the same factor
-    as for the reference fuel; that overstatement is the lattice's, whatever the fuel.
+    Slower fuels burn longer per cell (:attr:`cell_residence_s`): a cell burns ``residence_s
+    / f``, ``f`` the slowest flammable fuel factor among itself and its 8 neighbours, capped
+    at 1 (a cell whose neighbourhood is all of factor >= 1 keeps ``residence_s``). A link
+    runs at its target's rate and must catch while its source burns, so the source has to
+    burn as long as its slowest neighbour needs: then the flaming band keeps the reference
+    fuel's depth ``base_rate_m_s * residence_s`` in every fuel, a grass front goes on into
+    litter, and the criterion above holds wherever it holds for ``f = 1``. Why the lattice
+    needs it: a real front is far thinner than a cell (timber litter, Anderson's fuel model
+    8: about 0.5 m/min (Anderson 1982, INT-GTR-122) with a flame residence of ``384 /
+    sigma`` min, about 12 s at ``sigma`` = 2000 ft^-1 (Anderson 1969, INT-RP-69): a band of
+    about 0.1 m), while the lattice propagates only a band of at least 1.5 cells, so it has
+    to hold each cell for the time a slower front takes to cross that band. With one
+    ``residence_s`` for all fuels, forest-floor litter (``f`` = 0.3 of 0.03 m/s: ``1.5 d /
+    ROS`` = 167 s against 60 s) put out every fire lit in it within two minutes, and a grass
+    front all but stopped at its edge: a numerical extinction, not a physical one (litter
+    fires creep on). What the lattice overstates: the band is deeper than the real one (in
+    every fuel, and most in the slow ones), hence the burning area and, at a fixed heat
+    release per area, the heat release, the flame height and the UV of a litter or shrub
+    front (per metre of front a litter fire burns as a grass fire does, where Byram's
+    intensity ``I = H w R`` scales with its rate of spread).
     (The memoryless rule, igniting with probability ``1 - exp(-ROS dt / d)`` each step, was
     measured to run 4.5 x faster than ``ROS`` and, once rescaled, to need ``residence_s >= 4 d
     / ROS``: 0.86 ``ROS`` at ``2 d / ROS``, extinction at ``1 d / ROS``.)
@@ -575,8 +599,8 @@ class CellularFireSpread:
         wind_m_s: (2,) wind (towards which it blows) east and north, metres per second.
         base_rate_m_s: ROS on flat ground, no wind, fuel factor 1, metres per second (> 0;
             0.02-0.05 for grass).
-        residence_s: how long a cell of fuel factor >= 1 burns, seconds (> 0); a cell of
-            factor ``f < 1`` burns ``residence_s / f`` (above).
+        residence_s: how long a cell amid fuel of factor >= 1 burns, seconds (> 0); slower
+            fuel about a cell lengthens it (above).
         wind_coefficient_s_m: ``c_w``, seconds per metre (>= 0).
         internal_step_s: bucket width of the solver, seconds (> 0); default half the shortest
             mean link delay.
@@ -634,9 +658,7 @@ class CellularFireSpread:
         for a in (centres, elevation, fuel):
             a.setflags(write=False)
         self._centres = centres
-        # the flaming band keeps the reference fuel's depth in slower fuels (class docstring)
-        with np.errstate(divide="ignore"):
-            stay = np.where(fuel > 0.0, self.residence_s / np.minimum(fuel, 1.0), self.residence_s)
+        stay = _cell_residence(fuel, self.residence_s)
         stay.setflags(write=False)
         self.cell_residence_s = stay
 

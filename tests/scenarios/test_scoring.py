@@ -72,18 +72,32 @@ def test_an_alarm_on_a_wide_front_is_that_fires_however_far_from_its_centre():
     """A burning ring of radius 30 m: its centre lies in the burnt-out middle."""
     ang = np.linspace(0.0, 2.0 * np.pi, 400, endpoint=False)
     ring = np.stack([200.0 + 30.0 * np.cos(ang), 200.0 + 30.0 * np.sin(ang)], -1)
-    truth = [(0.0, {"a": np.array([200.0, 200.0, 0.0]), "b": None}), (10.0, {"a": None, "b": None})]
-    cells = [(0.0, {"a": ring.astype(np.float32), "b": np.zeros((0, 2), np.float32)})]
+    front = scoring.FRONT_MATCH_RADIUS_M
+    truth = [(0.0, {"a": np.array([200.0, 200.0, 0.0])}), (10.0, {"a": None})]
+    cells = [(0.0, {"a": ring.astype(np.float32)}), (10.0, {"a": np.zeros((0, 2), np.float32)})]
     on_front = np.array([229.0, 203.0])  # 29 m from the centre, on the ring
     assert scoring.match_fire(truth, cells, 5.0, on_front) == "a"
     assert scoring.match_fire(truth, None, 5.0, on_front) is None  # by centre alone: false
-    beyond = np.array([200.0 + 30.0 + scoring.MATCH_RADIUS_M + 0.5, 200.0])
-    assert scoring.match_fire(truth, cells, 5.0, beyond) is None
-    inside = np.array([200.0 + 30.0 + scoring.MATCH_RADIUS_M - 0.5, 200.0])
-    assert scoring.match_fire(truth, cells, 5.0, inside) == "a"
+    assert scoring.match_fire(truth, [], 5.0, on_front) is None
+    assert scoring.match_fire(truth, cells, 5.0, np.array([230.0 + front + 0.5, 200.0])) is None
+    assert scoring.match_fire(truth, cells, 5.0, np.array([230.0 + front - 0.5, 200.0])) == "a"
     assert scoring.match_fire(truth, cells, 10.0, on_front) is None  # the fire is out by then
     # the nearest of two fires wins, by their footprints
-    two = [(0.0, {"a": np.array([200.0, 200.0, 0.0]), "b": np.array([262.0, 200.0, 0.0])})]
-    two_cells = [(0.0, {"a": ring, "b": np.array([[262.0, 200.0]])})]
-    assert scoring.match_fire(two, two_cells, 0.0, np.array([236.0, 200.0])) == "a"
-    assert scoring.match_fire(two, two_cells, 0.0, np.array([252.0, 200.0])) == "b"
+    two = [(0.0, {"a": np.array([200.0, 200.0, 0.0]), "b": np.array([244.0, 200.0, 0.0])})]
+    two_cells = [(0.0, {"a": ring, "b": np.array([[244.0, 200.0]])})]
+    assert scoring.match_fire(two, two_cells, 0.0, np.array([233.0, 200.0])) == "a"
+    assert scoring.match_fire(two, two_cells, 0.0, np.array([240.0, 200.0])) == "b"
+
+
+def test_a_compact_fire_is_matched_by_its_centre_alone():
+    """A 6 m disc: the footprint rule adds nothing (a rock 15.8 m off stays a false alarm)."""
+    g = np.arange(-2.5, 3.0)
+    disc = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    disc = disc[np.hypot(*disc.T) <= 3.0] + 100.0
+    truth = [(0.0, {"pile": np.array([100.0, 100.0, 0.0])})]
+    cells = [(0.0, {"pile": disc})]
+    for r in np.linspace(0.05, 29.95, 300):  # off the exact boundary (rounding)
+        for a in np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False):
+            xy = np.array([100.0 + r * np.cos(a), 100.0 + r * np.sin(a)])
+            expected = "pile" if r <= scoring.MATCH_RADIUS_M else None
+            assert scoring.match_fire(truth, cells, 0.0, xy) == expected, (r, a)

@@ -212,13 +212,46 @@ def test_a_slow_fuel_keeps_burning_and_spreads_at_its_own_rate():
     assert abs(slopes.mean() - 1.0) < 0.04, slopes
 
 
-def test_fuel_factors_above_one_keep_the_reference_residence():
+def test_a_grass_front_goes_on_into_litter_at_the_litter_rate():
+    """Grass (factor 1) west of x = 40 m, litter (0.3) east of it; a fire lit in the grass.
+
+    A link runs at its target's rate and must catch while its source burns, so with each
+    cell holding its own fuel's residence the grass front all but stopped at the edge (most
+    grass-to-litter links outlived the grass cell). The litter front must start within two
+    mean link delays (2 x 1.326 d / ROS = 177 s) of the edge's ignition and then advance at
+    0.3 x base: the burnt depth into the litter grows at that rate within 8 % per seed.
+    """
+    ny, nx, base, f = 60, 160, 0.05, 0.3
+    fuel = np.where(np.arange(nx)[None, :] < 40, 1.0, f) * np.ones((ny, 1))
+    times = np.array([1500.0, 2500.0, 3500.0, 4500.0])
+    for seed in range(3):
+        fire = CellularFireSpread(
+            Terrain(np.zeros((ny, nx)), 1.0),
+            np.random.default_rng(seed),
+            base_rate_m_s=base,
+            residence_s=60.0,
+            fuel_factor=fuel,
+        )
+        fire.ignite((10.5, 30.5), 2.0, 0.0)
+        rows = slice(25, 36)  # about the ignition's row: the front meets the edge head-on
+        depth = [fire.ignited(t)[rows, 40:].sum(axis=1).mean() for t in times]
+        t_edge = fire.ignition_time_s[rows, 39]
+        t_litter = fire.ignition_time_s[rows, 40]
+        assert np.all(np.isfinite(t_litter))
+        assert float(np.median(t_litter - t_edge)) < 2 * 1.326 / (f * base)
+        rate = np.polyfit(times, depth, 1)[0]
+        assert abs(rate / (f * base) - 1.0) < 0.08, rate
+
+
+def test_a_cell_burns_as_long_as_its_slowest_neighbour_needs():
     fuel = np.where(np.arange(40)[None, :] < 20, 1.5, 0.5) * np.ones((40, 1))
+    fuel[:, 30] = 0.0  # a road: no fuel, so no say in its neighbours' residence
     fire = CellularFireSpread(
         _flat(40), np.random.default_rng(0), residence_s=60.0, fuel_factor=fuel
     )
-    assert np.all(fire.cell_residence_s[:, :20] == 60.0)
-    assert np.all(fire.cell_residence_s[:, 20:] == 120.0)
+    stay = fire.cell_residence_s
+    assert np.all(stay[:, :19] == 60.0)  # factor >= 1 all about: the reference residence
+    assert np.all(stay[:, 19:] == 120.0)  # column 19 borders the 0.5 fuel
 
 
 def test_wind_pushes_the_fire_downwind():
