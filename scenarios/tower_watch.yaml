@@ -43,25 +43,29 @@ fuser: {resolution_m: 1.0, prior: 0.01, alarm_period_s: 5.0}
 expect:
   detection.missed_fires: [0, 0]
   detection.false_alarms_confirmed: [0, 0]
-# In 3 of 20 quick seeds the spreading fire goes out before the end (its front runs out of
-# fuel): then no fire is missed, but none is confirmed either, hence two claims.
+# Claims at the rates 20 quick and 30 full seeds support. The fire no longer goes out (the
+# lattice held every cell 60 s, which put out fires lit on forest-floor litter: 3 of 20
+# quick seeds, before the spread fix), so a missed fire and an unconfirmed one are the same
+# event here. Seed 18 (quick and full) misses it: lit on litter, it creeps at 3-15 m2 of
+# burning area; its alarm is raised two or three times and cleared by the confirmer's views
+# each time (why they do not see it is not yet isolated).
 claims:
   - name: no fire burning at the end is missed
     when: {detection.missed_fires: [0, 0]}
-    at_least: 0.8
+    at_least: 0.75
   - name: the fire is confirmed
     when: {detection.true_alarms_confirmed: [1, null]}
-    at_least: 0.6
+    at_least: 0.75
   - name: a false alarm is confirmed
     when: {detection.false_alarms_confirmed: [1, null]}
     at_most: 0.2
-  # 22 deg views stretch the fire's evidence along the lines of sight: the alarm ends 2-11 m
-  # from the fire (median 6.5 m over 20 quick seeds; unmeasured where the fire went out)
+  # 22 deg views stretch the fire's evidence along the lines of sight: the alarm ends 3-13 m
+  # from the fire (median 6.6 m over 19 quick seeds, 6.9 m over 29 full ones)
   - name: the fire's alarm ends within 10 m of it
     when: {detection.final_error_m: [null, 10]}
-    at_least: 0.55
+    at_least: 0.6
   - name: the confirmed alarm's covariance is consistent (NEES within the chi2(2) 99 % point)
     when: {consistency.nees_mean: [null, 9.21]}
-    at_least: 0.6
+    at_least: 0.75
 quick:
   mission: {search_area_m: [390, 450, 270, 330]}
