@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 MATCH_RADIUS_M = 15.0
-# An alarm on a front sits on it: in spreading_fire (full, seed 14) the 58 alarms of a 60 m
+# An alarm on a front sits on it: in spreading_fire (full, seed 14) the 59 alarms of a 60 m
 # ring lay 0.1-6.3 m from its nearest burning cell (median 1.5 m), 6.5-40 m from its centre.
 # Half of MATCH_RADIUS_M, so that for a compact fire (radius <= 7.5 m: every static fire in
 # the bundled scenarios) the footprint rule matches nothing the centre rule does not.
@@ -195,7 +195,7 @@ def score(log) -> dict[str, Any]:
         t_last, mean, cov, _, _ = a.history[-1]
         mean = np.asarray(mean, float)
         cov = np.asarray(cov, float)
-        matched = match_fire(log.fire_truth, getattr(log, "fire_cells", None), t_last, mean)
+        matched = match_fire(log.fire_truth, log.fire_cells, t_last, mean)
         errors = []
         if matched is not None:
             for t, m_t, _, _, _ in a.history:
