@@ -214,6 +214,7 @@ class FlickerProcess:
         self._state = [(float(z0[0]), float(z1[0])), (float(z0[1]), float(z1[1]))]
         self._height = np.empty(0)
         self._bright = np.empty(0)
+        self._latent = np.empty(0)
 
     def _extend(self, n_samples: int) -> None:
         """Generate fixed chunks until at least ``n_samples`` samples exist."""
@@ -237,25 +238,33 @@ class FlickerProcess:
             b = np.maximum(np.exp(s * zb - 0.5 * s * s), _FLICKER_MIN_FACTOR)
             self._height = np.concatenate([self._height, h])
             self._bright = np.concatenate([self._bright, b])
+            self._latent = np.concatenate([self._latent, z[0]])
 
     def values(
-        self, times_s: np.ndarray, *, output: Literal["height", "brightness"] = "height"
+        self,
+        times_s: np.ndarray,
+        *,
+        output: Literal["height", "brightness", "latent"] = "height",
     ) -> np.ndarray:
         """Flicker factors at times ``times_s`` (any shape, seconds >= 0) -> same shape float64.
 
-        ``output`` picks the flame-height factor or the brightness factor (class docstring).
+        ``output`` picks the flame-height factor, the brightness factor (class docstring), or
+        ``"latent"``: the unit-variance Gaussian resonant process ``z_h`` behind the height
+        (for models that need the puffing as a Gaussian, :mod:`scenes.flame_field`).
         """
         t = np.asarray(times_s, dtype=np.float64)
         if not np.all(np.isfinite(t)) or (t.size and float(t.min()) < 0.0):
             raise FireDynamicsError(f"flicker.times_s: need finite times >= 0, got {times_s!r}")
-        if output not in ("height", "brightness"):
+        if output not in ("height", "brightness", "latent"):
             raise FireDynamicsError(
-                f"flicker.output: must be 'height' or 'brightness', got {output!r}"
+                f"flicker.output: must be 'height', 'brightness' or 'latent', got {output!r}"
             )
         u = t / self.dt_s
         i0 = np.floor(u).astype(np.int64)
         self._extend(int(i0.max(initial=0)) + 2)
-        series = self._height if output == "height" else self._bright
+        series = {"height": self._height, "brightness": self._bright, "latent": self._latent}[
+            output
+        ]
         frac = u - i0
         return series[i0] * (1.0 - frac) + series[i0 + 1] * frac
 

@@ -1,0 +1,355 @@
+"""Flames as a turbulent emitting volume: the temperature and soot field a visual camera sees.
+
+A flame tongue (one per burning cell group, placed by :class:`scenes.fire.FireEntity`) is an
+axisymmetric, wind-leaned volume over a base disk of radius ``r0``, ``L`` its mean flame
+height. Within it:
+
+* **Intermittency.** The mean flame height is, by its definition, where flame is present
+  half of the time (Zukoski, Cetegen and Kubota, "Visible structure of buoyant diffusion
+  flames", Proc. Combust. Inst. 20, 1984): the presence probability falls from 1 in the
+  continuous zone to 0 well above ``L``. We take ``I(z) = Phi((1 - z / L) / s_I)`` with
+  ``s_I = 0.35`` (:data:`_INTERMITTENCY_WIDTH`), which gives ``I = 0.92`` at ``z = L / 2`` and
+  ``0.08`` at ``1.5 L``, the range over which Zukoski et al. saw the flame tips move. Flame is
+  present at a point when a unit-normal Gaussian variable ``g(x, t)`` lies below
+  ``Phi^-1(I(z))``, so the probability of presence is ``I(z)`` (:func:`intermittency`).
+* **Puffing and turbulence** make ``g``. Structures rise at the intermittent zone's velocity
+  ``u_c = 1.93 Q^(1/5)`` m/s (McCaffrey, "Purely buoyant diffusion flames: some experimental
+  results", NBSIR 79-1910, 1979; ``Q`` in kW). The coherent part is the puffing: the toroidal
+  vortex shed at the base at ``f = 1.5 / sqrt(D)`` (Cetegen and Ahmed, Combust. Flame 93,
+  1993), a resonant Gaussian process of that peak frequency (the fire's own
+  :class:`scenes.fire_dynamics.FlickerProcess`, its latent series) read at the time
+  ``t - z / u_c`` the structure now at height ``z`` left the base. The rest is turbulence: a
+  frozen random field advected upward at ``u_c`` (Taylor's hypothesis) with the von Karman
+  spectrum (:class:`TurbulenceField`). ``g = w p + sqrt(1 - w^2) a`` with ``w = 0.8``
+  (:data:`_PUFF_WEIGHT`: the flicker spectra of pool fires are dominated by the puffing
+  peak, an assumption on its share). Since both parts are unit Gaussians, so is ``g``.
+* **Temperature.** Where flame is present its soot is at the flame temperature: the fire's
+  ``base_temperature_k`` at the base (1100 degC, the maximum measured near the base of
+  wildland flames; Wotton et al., Int. J. Wildland Fire 21, 2012), cooling by 8 % per flame
+  height (:data:`_SOOT_COOLING_PER_L`). The cooling comes from the measured radiosity of
+  shrubland flames: 41-176 kW m^-2 in the continuous flame and 10-30 kW m^-2 in the
+  intermittent zone above (Cruz, Butler, Viegas and Palheiro, Combust. Flame 158, 2011), a
+  ratio near 0.2 that a presence of 1/2 and an emissivity 0.6 of the base's leave to
+  ``(T_i / T_b)^4 = 0.67``, i.e. ``T_i = 0.9 T_b`` at ``z ~ 1.2 L``. (The fire's
+  ``tip_temperature_k`` is a thermocouple time mean over flame and the air between puffs,
+  the right input for the IR chain's mean image but not the temperature of the soot one
+  sees; by the visible definition of ``L`` the soot at ``z = L`` still glows.) To this a
+  turbulent fluctuation of rms ``sigma_T`` is added (:data:`_TEMPERATURE_RMS_K`, 150 K:
+  measured rms values in buoyant fires lie between 150 and 300 K, largest around the mean
+  flame height, and include the intermittency the presence field already carries; Cox and
+  Chitty, Combust. Flame 39, 1980; Weckman and Strong, Combust. Flame 105, 1996). Visible
+  emission rises as ``exp(-c2 / (lambda T))``, so the hot flamelets, not the mean, set a
+  flame's colour: at 550 nm a 1523 K flamelet outshines the 1373 K base 6.5-fold.
+* **Soot optics.** Soot is a Rayleigh absorber whose absorption coefficient falls as
+  ``1 / lambda`` (Dalzell and Sarofim, J. Heat Transfer 91, 1969): per channel
+  ``kappa_c = kappa (600 nm / lambda_c)`` with the fire's ``absorption_per_m`` taken at
+  600 nm and ``lambda_c`` the channel's effective wavelength under a 1400 K black body.
+
+Rendering (:meth:`FlameVolume.trace`) marches each camera ray through each tongue's bounding
+cylinder, up to the opaque surface behind (the render's depth), and integrates emission and
+absorption per channel: ``L = sum_k tau_k (1 - exp(-kappa_c ds)) B_c(T_k)``, ``tau`` the
+transmittance so far; what lies behind is seen through the returned transmittance.
+Everything is a pure function of the seed, the tongues and the time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenes.fire_dynamics import FlickerProcess
+from scenes.spectral import BlackbodyColourTable
+
+__all__ = [
+    "FlameOptics",
+    "FlameTongue",
+    "FlameVolume",
+    "TurbulenceField",
+    "intermittency",
+]
+
+_INTERMITTENCY_WIDTH = 0.35  # s_I of I(z) = Phi((1 - z/L) / s_I)
+_TOP_FRACTION = 1.0 + 3.5 * _INTERMITTENCY_WIDTH  # I < 1e-4 above ~2.2 L: the volume's top
+_TEMPERATURE_RMS_K = 150.0
+_SOOT_COOLING_PER_L = 0.08  # conditional soot temperature falls 8 % per flame height
+_MCCAFFREY_INTERMITTENT_M_S = 1.93  # u = 1.93 Q^(1/5) m/s in the intermittent zone (Q in kW)
+_PUFFING_HZ_SQRT_M = 1.5
+_PUFF_WEIGHT = 0.8  # share sqrt of the presence variance carried by the coherent puffing mode
+_PUFF_CLOCK_OFFSET_S = 60.0  # the puffing clock runs this far ahead, so shed times stay >= 0
+_KAPPA_REFERENCE_NM = 600.0
+_LATTICE = (24, 24, 64)  # one period: 2 D across, 4 puffing wavelengths up
+_PERIODS_ACROSS_D = 0.5  # lattice periods per D
+_PERIODS_PER_WAVELENGTH = 0.25  # per puffing wavelength
+_AMBIENT_K = 293.15
+
+
+def _normal_cdf(x: np.ndarray) -> np.ndarray:
+    """Standard normal CDF (Abramowitz and Stegun 7.1.26 for erf: error < 1.5e-7)."""
+    a = np.abs(x) / math.sqrt(2.0)
+    t = 1.0 / (1.0 + 0.3275911 * a)
+    poly = t * (
+        0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429)))
+    )
+    erf = 1.0 - poly * np.exp(-a * a)
+    return 0.5 * (1.0 + np.sign(x) * erf)
+
+
+def intermittency(height_fraction) -> np.ndarray:
+    """Probability that flame is present at ``z / L`` (1 at the base, 1/2 at ``z = L``).
+
+    ``I = Phi((1 - z / L) / s_I)`` (module docstring), float64 of the input's shape.
+    """
+    z = np.asarray(height_fraction, dtype=np.float64)
+    return _normal_cdf((1.0 - z) / _INTERMITTENCY_WIDTH)
+
+
+class TurbulenceField:
+    """Two periodic Gaussian random fields with the von Karman spectrum of turbulence.
+
+    Each channel is a zero-mean, unit-variance Gaussian field on a periodic lattice of
+    ``shape`` cells spanning 2 fire diameters across and 4 puffing wavelengths up. Its 3-D
+    power spectrum is von Karman's ``k^2 / (1 + k^2)^(17/6)`` in wavenumbers counted per
+    structure (per ``D`` across, per wavelength ``u_c / f`` up): it peaks at the size of the
+    puffing structures and falls as ``k^-11/3`` below it (the 3-D spectrum of a scalar whose
+    1-D spectrum is Kolmogorov-Obukhov-Corrsin's ``k^-5/3``), down to the lattice's Nyquist
+    limit. It is synthesised once by FFT from seeded white noise and normalised to unit
+    variance; a point sees it repeat only every four puffs. Modes with no vertical
+    wavenumber are left out, so that every point sees the field change as it is advected
+    upward. :meth:`sample` interpolates trilinearly with periodic
+    wrap-around, in lattice units (one box period = ``shape`` units), so the field can be
+    scaled and advected freely. Channel 0 decides where flame is present, channel 1 its
+    temperature fluctuation (independent: a stated simplification).
+
+    Args:
+        rng: seeds the fields (one draw).
+        shape: lattice cells ``(nx, ny, nz)``.
+    """
+
+    def __init__(self, rng: np.random.Generator, shape=_LATTICE) -> None:
+        own = np.random.default_rng(rng.integers(0, 2**63, size=4))
+        self.shape = tuple(int(n) for n in shape)
+        # wavenumbers in cycles per structure: per D across, per puffing wavelength up
+        per = (1.0 / _PERIODS_ACROSS_D, 1.0 / _PERIODS_ACROSS_D, 1.0 / _PERIODS_PER_WAVELENGTH)
+        k = np.meshgrid(
+            *(np.fft.fftfreq(n) * n / p for n, p in zip(self.shape, per, strict=True)),
+            indexing="ij",
+        )
+        k2 = sum(c * c for c in k)
+        # von Karman: 3-D spectrum k^2 / (1 + k^2)^(17/6), peaking at the structure scale and
+        # falling as k^-11/3 (Kolmogorov) below it; amplitude is its square root
+        amp = np.sqrt(k2 / (1.0 + k2) ** (17.0 / 6.0))
+        amp[:, :, 0] = 0.0  # no k_z = 0 modes: a column without vertical structure, which
+        # advection would carry past a point unchanged (a steady streak), is not turbulence
+        chans = []
+        for _ in range(2):
+            white = np.fft.fftn(own.standard_normal(self.shape))
+            f = np.real(np.fft.ifftn(white * amp))
+            chans.append((f - f.mean()) / f.std())
+        self._grid = np.ascontiguousarray(np.stack(chans, axis=-1), dtype=np.float32)
+
+    def sample(self, q: np.ndarray) -> np.ndarray:
+        """(..., 2) float32 field values at (..., 3) lattice coordinates (periodic)."""
+        q = np.asarray(q, dtype=np.float64)
+        base = np.floor(q)
+        f = (q - base).astype(np.float32)
+        i = base.astype(np.int64)
+        nx, ny, nz = self.shape
+        x0, y0, z0 = i[..., 0] % nx, i[..., 1] % ny, i[..., 2] % nz
+        x1, y1, z1 = (x0 + 1) % nx, (y0 + 1) % ny, (z0 + 1) % nz
+        fx, fy, fz = (f[..., j, None] for j in range(3))
+        g = self._grid
+
+        def lerp_x(y, z):
+            a, b = g[x0, y, z], g[x1, y, z]
+            return a + fx * (b - a)
+
+        c0 = lerp_x(y0, z0) + fy * (lerp_x(y1, z0) - lerp_x(y0, z0))
+        c1 = lerp_x(y0, z1) + fy * (lerp_x(y1, z1) - lerp_x(y0, z1))
+        return c0 + fz * (c1 - c0)
+
+
+@dataclass(frozen=True)
+class FlameTongue:
+    """One flame tongue at one instant.
+
+    Attributes:
+        base_m: (3,) centre of the base disk, world ENU metres.
+        radius_m: base radius, metres.
+        height_m: the tongue's current mean flame height ``L(t)``, metres.
+        lean: (2,) horizontal displacement of the axis per metre of height (wind lean).
+    """
+
+    base_m: np.ndarray
+    radius_m: float
+    height_m: float
+    lean: np.ndarray
+
+
+@dataclass(frozen=True)
+class FlameOptics:
+    """What the volume needs from its fire.
+
+    Attributes:
+        base_temperature_k: mean soot temperature at the base.
+        tip_temperature_k: at the mean flame height.
+        absorption_per_m: soot absorption coefficient at 600 nm, 1/m.
+        diameter_m: the fire's equivalent diameter (puffing frequency), metres.
+        heat_release_kw: the fire's heat release rate (convective velocity), kW.
+    """
+
+    base_temperature_k: float
+    tip_temperature_k: float
+    absorption_per_m: float
+    diameter_m: float
+    heat_release_kw: float
+
+
+class FlameVolume:
+    """The turbulent emitting volume of one fire's tongues (module docstring).
+
+    Args:
+        rng: seeds the turbulence (one draw).
+        table: black-body raw RGB of the camera that looks (:class:`BlackbodyColourTable`).
+        channel_wavelengths_nm: (3,) effective wavelengths of its channels, nm.
+        samples: ray-march samples per tongue crossing.
+    """
+
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        table: BlackbodyColourTable,
+        channel_wavelengths_nm: np.ndarray,
+        samples: int = 24,
+    ) -> None:
+        self._turbulence = TurbulenceField(rng)
+        self._puff_seed = np.random.default_rng(rng.integers(0, 2**63, size=4))
+        self._puffing: dict[float, FlickerProcess] = {}
+        self._table = table
+        self._lambda = np.asarray(channel_wavelengths_nm, dtype=np.float64)
+        self._samples = int(samples)
+
+    # ----------------------------------------------------------------- the field
+    def _puff(self, diameter_m: float) -> FlickerProcess:
+        key = round(float(diameter_m), 3)
+        if key not in self._puffing:  # one process per diameter, each seeded in turn
+            seed = np.random.default_rng(
+                [*self._puff_seed.integers(0, 2**32, 2), len(self._puffing)]
+            )
+            self._puffing[key] = FlickerProcess(key, seed)
+        return self._puffing[key]
+
+    def _scales(self, optics: FlameOptics) -> tuple[float, float, float]:
+        d = max(optics.diameter_m, 0.05)
+        f = _PUFFING_HZ_SQRT_M / math.sqrt(d)
+        u_c = _MCCAFFREY_INTERMITTENT_M_S * max(optics.heat_release_kw, 1e-3) ** 0.2
+        return u_c, u_c / f, d  # rise speed, vertical wavelength, horizontal scale
+
+    def field(
+        self, points_m: np.ndarray, time_s: float, tongue: FlameTongue, optics: FlameOptics
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Presence (bool) and soot temperature (K) at (..., 3) world points.
+
+        Presence: inside the envelope and ``A(q) < (1 - z / L) / s_I`` with ``A`` the
+        unit-normal turbulence channel, so ``P(present) = I(z / L)``. Temperature where
+        present: ``T_base (1 - 0.08 z / L) + sigma_T B(q)`` (module docstring); ambient where
+        absent.
+        """
+        p = np.asarray(points_m, dtype=np.float64)
+        rel = p - tongue.base_m
+        z = rel[..., 2]
+        axis_xy = rel[..., :2] - z[..., None] * tongue.lean
+        zeta = z / max(tongue.height_m, 1e-6)
+        env = tongue.radius_m * np.sqrt(np.clip(1.0 - zeta / _TOP_FRACTION, 0.0, 1.0))
+        inside = (z >= 0.0) & ((axis_xy**2).sum(axis=-1) <= env**2)
+        u_c, lam_z, d = self._scales(optics)
+        nx, ny, nz = self._turbulence.shape
+        q = np.stack(
+            [
+                axis_xy[..., 0] / d * (nx * _PERIODS_ACROSS_D),
+                axis_xy[..., 1] / d * (ny * _PERIODS_ACROSS_D),
+                (z - u_c * time_s) / lam_z * (nz * _PERIODS_PER_WAVELENGTH),
+            ],
+            axis=-1,
+        )
+        field = self._turbulence.sample(q)
+        # the puffing mode: a resonant Gaussian process shed at the base, risen to height z
+        shed_s = _PUFF_CLOCK_OFFSET_S + time_s - np.maximum(z, 0.0) / u_c
+        puff = self._puff(d).values(np.maximum(shed_s, 0.0), output="latent")
+        g = _PUFF_WEIGHT * puff + math.sqrt(1.0 - _PUFF_WEIGHT**2) * field[..., 0]
+        present = inside & (g < (1.0 - zeta) / _INTERMITTENCY_WIDTH)
+        t_flame = optics.base_temperature_k * (1.0 - _SOOT_COOLING_PER_L * np.maximum(zeta, 0.0))
+        temp = np.where(present, t_flame + _TEMPERATURE_RMS_K * field[..., 1], _AMBIENT_K)
+        return present, np.maximum(temp, _AMBIENT_K)
+
+    # ----------------------------------------------------------------- rendering
+    def _box(self, tongue: FlameTongue) -> tuple[np.ndarray, np.ndarray]:
+        top = _TOP_FRACTION * tongue.height_m
+        shift = np.array([*(tongue.lean * top), top])
+        pad = np.array([tongue.radius_m, tongue.radius_m, 0.0])
+        lo = np.minimum(tongue.base_m, tongue.base_m + shift) - pad
+        hi = np.maximum(tongue.base_m, tongue.base_m + shift) + pad
+        return lo, hi
+
+    def trace(
+        self,
+        origin_m: np.ndarray,
+        directions: np.ndarray,
+        max_range_m: np.ndarray,
+        tongues: list[FlameTongue],
+        optics: FlameOptics,
+        time_s: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Emitted radiance and transmittance of the tongues along camera rays.
+
+        Args:
+            origin_m: (3,) the camera centre, world metres.
+            directions: (N, 3) unit ray directions, world frame.
+            max_range_m: (N,) distance along each ray to the opaque surface behind (inf: sky).
+            tongues: the fire's tongues now.
+            optics: the fire's optics.
+            time_s: the time.
+
+        Returns:
+            ``(radiance, transmittance)``: (N, 3) float32 raw RGB emitted towards the camera
+            (in the table's unit) and (N, 3) float32 share of the light from behind that
+            passes.
+        """
+        o = np.asarray(origin_m, dtype=np.float64)
+        d = np.asarray(directions, dtype=np.float64)
+        n = d.shape[0]
+        out = np.zeros((n, 3), dtype=np.float32)
+        trans = np.ones((n, 3), dtype=np.float32)
+        kappa = optics.absorption_per_m * _KAPPA_REFERENCE_NM / self._lambda
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / d
+        order = sorted(
+            range(len(tongues)), key=lambda i: -float(np.linalg.norm(tongues[i].base_m - o))
+        )
+        for i in order:  # far to near: each tongue is seen through the nearer ones
+            lo, hi = self._box(tongues[i])
+            t_lo = (lo - o) * inv
+            t_hi = (hi - o) * inv
+            t0 = np.nanmax(np.minimum(t_lo, t_hi), axis=1)
+            t1 = np.nanmin(np.maximum(t_lo, t_hi), axis=1)
+            t0 = np.maximum(t0, 0.0)
+            t1 = np.minimum(t1, max_range_m)
+            hit = np.flatnonzero(t1 > t0)
+            if hit.size == 0:
+                continue
+            k = self._samples
+            ds = (t1[hit] - t0[hit]) / k
+            frac = (np.arange(k) + 0.5) / k
+            t = t0[hit, None] + (t1[hit] - t0[hit])[:, None] * frac[None, :]
+            pts = o + d[hit, None, :] * t[..., None]
+            present, temp = self.field(pts, time_s, tongues[i], optics)
+            rgb = self._table.raw(temp)  # (m, k, 3)
+            alpha = 1.0 - np.exp(-kappa[None, None, :] * ds[:, None, None] * present[..., None])
+            tau = np.cumprod(1.0 - alpha, axis=1)
+            before = np.concatenate([np.ones_like(tau[:, :1]), tau[:, :-1]], axis=1)
+            emitted = (before * alpha * rgb).sum(axis=1).astype(np.float32)
+            t_tongue = tau[:, -1].astype(np.float32)
+            out[hit] = out[hit] * t_tongue + emitted
+            trans[hit] *= t_tongue
+        return out, trans
