@@ -15,6 +15,7 @@ rendering markers and kept honest by ``tests/scenes/test_cameras.py``. An OpenCV
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -252,3 +253,87 @@ def render_markers(
             centroids[i] = cols.mean(), rows.mean()
     rot, pos = camera_pose_cv(data, 0)
     return centroids, rot, pos
+
+
+def pixel_rays(intrinsics: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Normalised image coordinates of the columns and rows, and each ray's length per depth.
+
+    Returns:
+        ``(xn, yn, norm)``: (W,) ``(u - cx) / fx``, (H,) ``(v - cy) / fy`` and (H, W)
+        ``sqrt(1 + xn^2 + yn^2)`` (the distance along a pixel's ray per metre of depth),
+        float32, read-only (cached per intrinsics).
+    """
+    return _pixel_rays(intrinsics)
+
+
+@functools.lru_cache(maxsize=16)
+def _pixel_rays(k: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    xn = ((np.arange(k.width_px) - k.cx_px) / k.fx_px).astype(np.float32)
+    yn = ((np.arange(k.height_px) - k.cy_px) / k.fy_px).astype(np.float32)
+    norm = np.sqrt(1.0 + xn[None, :] ** 2 + yn[:, None] ** 2).astype(np.float32)
+    for a in (xn, yn, norm):
+        a.setflags(write=False)
+    return xn, yn, norm
+
+
+def world_rays(intrinsics: CameraIntrinsics, rotation: np.ndarray) -> np.ndarray:
+    """(H, W, 3) float32 unit ray directions of every pixel, world frame.
+
+    Args:
+        intrinsics: the camera.
+        rotation: (3, 3) sensor-to-world rotation (OpenCV sensor axes, :func:`camera_pose_cv`).
+    """
+    xn, yn, norm = pixel_rays(intrinsics)
+    rot = np.asarray(rotation, dtype=np.float32)
+    d = (
+        xn[None, :, None] * rot[:, 0]
+        + yn[:, None, None] * rot[:, 1]
+        + np.ones_like(norm)[..., None] * rot[:, 2]
+    )
+    return d / norm[..., None]
+
+
+def back_project(
+    depth_m: np.ndarray,
+    rotation: np.ndarray,
+    position_m: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    rows: np.ndarray | None = None,
+    cols: np.ndarray | None = None,
+) -> np.ndarray:
+    """World points seen by pixels: ``p = t + R d (K^-1 [u, v, 1])``.
+
+    Args:
+        depth_m: (H, W) depth along the optical axis, metres (the render's).
+        rotation: (3, 3) sensor-to-world rotation (OpenCV sensor axes).
+        position_m: (3,) sensor position, world metres.
+        intrinsics: the camera that rendered ``depth_m``.
+        rows: optional (N,) pixel rows; None: every pixel.
+        cols: (N,) pixel columns, with ``rows``.
+
+    Returns:
+        (N, 3) float64 world points, or (H, W, 3) for every pixel (non-finite on the sky).
+
+    Raises:
+        CameraError: for a depth image that is not (H, W) of the intrinsics.
+    """
+    k = intrinsics
+    depth = np.asarray(depth_m)
+    if depth.shape != (k.height_px, k.width_px):
+        raise CameraError(
+            f"depth_m: shape {depth.shape} does not match the camera's "
+            f"({k.height_px}, {k.width_px})"
+        )
+    xn, yn, _ = pixel_rays(k)
+    rot = np.asarray(rotation, dtype=np.float64)
+    pos = np.asarray(position_m, dtype=np.float64)
+    if rows is None:
+        d = depth.astype(np.float64)
+        u, v = xn[None, :].astype(np.float64), yn[:, None].astype(np.float64)
+    else:
+        d = depth[rows, cols].astype(np.float64)
+        u, v = xn[cols].astype(np.float64), yn[rows].astype(np.float64)
+    with np.errstate(invalid="ignore"):  # sky (inf depth) gives non-finite points
+        return np.stack(
+            [pos[i] + d * (rot[i, 0] * u + rot[i, 1] * v + rot[i, 2]) for i in range(3)], axis=-1
+        )

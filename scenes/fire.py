@@ -206,6 +206,7 @@ class FireEntity:
         self._tongue_phase = rng.uniform(0.0, 100.0, n)  # each tongue its own flicker phase
         self._smoke_phase = np.arange(config.smoke_puffs) / max(config.smoke_puffs, 1)
         self._geoms: dict[str, np.ndarray] = {}
+        self._layout: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
 
     @property
     def prefix(self) -> str:
@@ -266,6 +267,14 @@ class FireEntity:
             return self._geoms[kind]
         return np.concatenate(list(self._geoms.values()))
 
+    def tongue_layout(self) -> tuple[np.ndarray, np.ndarray, float, np.ndarray] | None:
+        """The tongues as last placed: ``(xy (n, 2), base z (n,), radius, lean (2,))``, or None.
+
+        Positions without flicker (the flame volume of :mod:`scenes.flame_field` makes its
+        own); None while nothing burns.
+        """
+        return self._layout
+
     def advance(self, time_s: float) -> None:
         """Advance the fire's dynamics to ``time_s`` (ignites it at ``start_s``)."""
         cfg = self.config
@@ -310,6 +319,7 @@ class FireEntity:
             model.geom_rgba[g[kind], 3] = 0.0
             model.geom_pos[g[kind], 2] = _PARK_Z_M
         if cells.shape[0] == 0:
+            self._layout = None
             for kind in ("smoke",):
                 model.geom_rgba[g[kind], 3] = 0.0
                 model.geom_pos[g[kind], 2] = _PARK_Z_M
@@ -332,6 +342,7 @@ class FireEntity:
         f_b = self._flicker.values(warped, output="brightness")
         h = truth.flame_height_m * f_h
         lean = np.clip(np.asarray(wind_m_s[:2]) / 6.0, -0.8, 0.8)  # flames lean with the wind
+        self._layout = (xy.copy(), np.asarray(z0, dtype=np.float64).copy(), radius, lean.copy())
         ids = slice(0, n)
         for kind, h_frac, z_frac, r_frac, rgba in (
             ("core", 0.45, 0.22, 0.75, _CORE_RGBA),

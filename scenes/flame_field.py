@@ -221,7 +221,7 @@ class FlameVolume:
         rng: np.random.Generator,
         table: BlackbodyColourTable,
         channel_wavelengths_nm: np.ndarray,
-        samples: int = 24,
+        samples: int = 32,
     ) -> None:
         self._turbulence = TurbulenceField(rng)
         self._puff_seed = np.random.default_rng(rng.integers(0, 2**63, size=4))
@@ -247,35 +247,48 @@ class FlameVolume:
         return u_c, u_c / f, d  # rise speed, vertical wavelength, horizontal scale
 
     def field(
-        self, points_m: np.ndarray, time_s: float, tongue: FlameTongue, optics: FlameOptics
+        self, points_m: np.ndarray, time_s, tongue: FlameTongue, optics: FlameOptics
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Presence (bool) and soot temperature (K) at (..., 3) world points.
+        """Presence (bool) and soot temperature (K) at (..., 3) world points of one tongue.
 
-        Presence: inside the envelope and ``A(q) < (1 - z / L) / s_I`` with ``A`` the
-        unit-normal turbulence channel, so ``P(present) = I(z / L)``. Temperature where
-        present: ``T_base (1 - 0.08 z / L) + sigma_T B(q)`` (module docstring); ambient where
-        absent.
+        Presence: inside the envelope and ``g < (1 - z / L) / s_I`` with ``g`` the unit-normal
+        mix of the puffing mode and the turbulence, so ``P(present) = I(z / L)``. Temperature
+        where present: ``T_base (1 - 0.08 z / L) + sigma_T b`` (``b`` the second turbulence
+        channel; module docstring); ambient where absent. ``time_s`` is a float or an array
+        broadcast against the points.
         """
         p = np.asarray(points_m, dtype=np.float64)
-        rel = p - tongue.base_m
+        shape = p.shape[:-1]
+        base = np.broadcast_to(np.asarray(tongue.base_m, dtype=np.float64), (*shape, 3))
+        return self._field_at(
+            p, time_s, base, np.full(shape, tongue.radius_m), tongue.height_m, tongue.lean, optics
+        )
+
+    def _field_at(self, p, time_s, base, radius, height_m, lean, optics):
+        """:meth:`field` with per-point tongue bases (..., 3) and radii (...)."""
+        rel = p - base
         z = rel[..., 2]
-        axis_xy = rel[..., :2] - z[..., None] * tongue.lean
-        zeta = z / max(tongue.height_m, 1e-6)
-        env = tongue.radius_m * np.sqrt(np.clip(1.0 - zeta / _TOP_FRACTION, 0.0, 1.0))
+        axis_xy = rel[..., :2] - z[..., None] * np.asarray(lean)
+        zeta = z / max(height_m, 1e-6)
+        env = radius * np.sqrt(np.clip(1.0 - zeta / _TOP_FRACTION, 0.0, 1.0))
         inside = (z >= 0.0) & ((axis_xy**2).sum(axis=-1) <= env**2)
         u_c, lam_z, d = self._scales(optics)
         nx, ny, nz = self._turbulence.shape
+        # the turbulence is a field of the world (each tongue meets its own part of it)
+        world_xy = base[..., :2] + axis_xy
         q = np.stack(
             [
-                axis_xy[..., 0] / d * (nx * _PERIODS_ACROSS_D),
-                axis_xy[..., 1] / d * (ny * _PERIODS_ACROSS_D),
-                (z - u_c * time_s) / lam_z * (nz * _PERIODS_PER_WAVELENGTH),
+                world_xy[..., 0] / d * (nx * _PERIODS_ACROSS_D),
+                world_xy[..., 1] / d * (ny * _PERIODS_ACROSS_D),
+                (z - u_c * np.asarray(time_s)) / lam_z * (nz * _PERIODS_PER_WAVELENGTH),
             ],
             axis=-1,
         )
         field = self._turbulence.sample(q)
-        # the puffing mode: a resonant Gaussian process shed at the base, risen to height z
-        shed_s = _PUFF_CLOCK_OFFSET_S + time_s - np.maximum(z, 0.0) / u_c
+        # the puffing mode: a resonant Gaussian process shed at the base, risen to height z;
+        # each tongue (by its base position) puffs on its own clock
+        lag = np.mod(7.31 * base[..., 0] + 3.17 * base[..., 1], _PUFF_CLOCK_OFFSET_S / 2)
+        shed_s = _PUFF_CLOCK_OFFSET_S + lag + np.asarray(time_s) - np.maximum(z, 0.0) / u_c
         puff = self._puff(d).values(np.maximum(shed_s, 0.0), output="latent")
         g = _PUFF_WEIGHT * puff + math.sqrt(1.0 - _PUFF_WEIGHT**2) * field[..., 0]
         present = inside & (g < (1.0 - zeta) / _INTERMITTENCY_WIDTH)
@@ -301,7 +314,12 @@ class FlameVolume:
         optics: FlameOptics,
         time_s: float,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Emitted radiance and transmittance of the tongues along camera rays.
+        """Emitted radiance and transmittance of a fire's tongues along camera rays.
+
+        Each ray is marched front to back, in ``samples`` equal steps, through the box that
+        holds all the tongues (up to the surface behind); each sample belongs to the tongue
+        whose axis is nearest to it horizontally (tongues share one height and lean: they
+        are one fire's).
 
         Args:
             origin_m: (3,) the camera centre, world metres.
@@ -321,35 +339,66 @@ class FlameVolume:
         n = d.shape[0]
         out = np.zeros((n, 3), dtype=np.float32)
         trans = np.ones((n, 3), dtype=np.float32)
-        kappa = optics.absorption_per_m * _KAPPA_REFERENCE_NM / self._lambda
+        if not tongues:
+            return out, trans
+        boxes = [self._box(t) for t in tongues]
+        lo = np.min([b[0] for b in boxes], axis=0)
+        hi = np.max([b[1] for b in boxes], axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = 1.0 / d
-        order = sorted(
-            range(len(tongues)), key=lambda i: -float(np.linalg.norm(tongues[i].base_m - o))
-        )
-        for i in order:  # far to near: each tongue is seen through the nearer ones
-            lo, hi = self._box(tongues[i])
             t_lo = (lo - o) * inv
             t_hi = (hi - o) * inv
-            t0 = np.nanmax(np.minimum(t_lo, t_hi), axis=1)
-            t1 = np.nanmin(np.maximum(t_lo, t_hi), axis=1)
-            t0 = np.maximum(t0, 0.0)
-            t1 = np.minimum(t1, max_range_m)
-            hit = np.flatnonzero(t1 > t0)
-            if hit.size == 0:
-                continue
-            k = self._samples
-            ds = (t1[hit] - t0[hit]) / k
-            frac = (np.arange(k) + 0.5) / k
-            t = t0[hit, None] + (t1[hit] - t0[hit])[:, None] * frac[None, :]
-            pts = o + d[hit, None, :] * t[..., None]
-            present, temp = self.field(pts, time_s, tongues[i], optics)
-            rgb = self._table.raw(temp)  # (m, k, 3)
-            alpha = 1.0 - np.exp(-kappa[None, None, :] * ds[:, None, None] * present[..., None])
-            tau = np.cumprod(1.0 - alpha, axis=1)
-            before = np.concatenate([np.ones_like(tau[:, :1]), tau[:, :-1]], axis=1)
-            emitted = (before * alpha * rgb).sum(axis=1).astype(np.float32)
-            t_tongue = tau[:, -1].astype(np.float32)
-            out[hit] = out[hit] * t_tongue + emitted
-            trans[hit] *= t_tongue
+        near = np.where(np.isnan(t_lo), -np.inf, np.minimum(t_lo, t_hi))
+        far = np.where(np.isnan(t_hi), np.inf, np.maximum(t_lo, t_hi))
+        t0 = np.maximum(near.max(axis=1), 0.0)
+        t1 = np.minimum(far.min(axis=1), max_range_m)
+        hit = np.flatnonzero(t1 > t0)
+        if hit.size == 0:
+            return out, trans
+        k = self._samples
+        ds = (t1[hit] - t0[hit]) / k
+        frac = (np.arange(k) + 0.5) / k
+        t = t0[hit, None] + (t1[hit] - t0[hit])[:, None] * frac[None, :]
+        pts = o + d[hit, None, :] * t[..., None]  # (m, k, 3)
+        bases = np.array([tg.base_m for tg in tongues])  # (T, 3)
+        radii = np.array([tg.radius_m for tg in tongues])
+        lean = np.asarray(tongues[0].lean, dtype=np.float64)
+        height = tongues[0].height_m
+        # nearest tongue axis (in units of its radius), from a raster over the footprint in
+        # lean-corrected coordinates (the bases' heights differ little within one fire)
+        z_ref = float(bases[:, 2].mean())
+        xy = pts[..., :2] - (pts[..., 2:3] - z_ref) * lean
+        cell = max(float(radii.min()) / 4.0, 1e-3)
+        foot_lo = bases[:, :2].min(axis=0) - radii.max()
+        nxy = np.ceil((bases[:, :2].max(axis=0) + radii.max() - foot_lo) / cell).astype(int) + 1
+        cx = foot_lo[0] + (np.arange(nxy[0]) + 0.5) * cell
+        cy = foot_lo[1] + (np.arange(nxy[1]) + 0.5) * cell
+        d2 = (cx[None, :, None] - bases[None, None, :, 0]) ** 2 + (
+            cy[:, None, None] - bases[None, None, :, 1]
+        ) ** 2
+        nearest = np.argmin(d2 / (radii**2)[None, None, :], axis=-1)  # (ny, nx)
+        ci = np.clip(((xy[..., 0] - foot_lo[0]) / cell).astype(np.intp), 0, nxy[0] - 1)
+        ri = np.clip(((xy[..., 1] - foot_lo[1]) / cell).astype(np.intp), 0, nxy[1] - 1)
+        which = nearest[ri, ci]
+        # only samples inside their tongue's envelope need the turbulence
+        rel = pts - bases[which]
+        zeta = rel[..., 2] / max(height, 1e-6)
+        ax = rel[..., :2] - rel[..., 2:3] * lean
+        env = radii[which] * np.sqrt(np.clip(1.0 - zeta / _TOP_FRACTION, 0.0, 1.0))
+        inside = (rel[..., 2] >= 0.0) & ((ax**2).sum(axis=-1) <= env**2)
+        present = np.zeros(pts.shape[:-1], bool)
+        temp = np.full(pts.shape[:-1], _AMBIENT_K)
+        sel = np.nonzero(inside)
+        if sel[0].size:
+            w = which[sel]
+            present[sel], temp[sel] = self._field_at(
+                pts[sel], time_s, bases[w], radii[w], height, lean, optics
+            )
+        kappa = optics.absorption_per_m * _KAPPA_REFERENCE_NM / self._lambda
+        rgb = self._table.raw(temp)  # (m, k, 3)
+        alpha = 1.0 - np.exp(-kappa[None, None, :] * ds[:, None, None] * present[..., None])
+        tau = np.cumprod(1.0 - alpha, axis=1)
+        before = np.concatenate([np.ones_like(tau[:, :1]), tau[:, :-1]], axis=1)
+        out[hit] = (before * alpha * rgb).sum(axis=1)
+        trans[hit] = tau[:, -1]
         return out, trans

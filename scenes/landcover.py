@@ -61,6 +61,8 @@ _ROAD_WATER_PENALTY_DEG = 60.0  # cost of a road that runs entirely through wate
 
 # --- texture ----------------------------------------------------------------------------------
 _EXPOSURE = 1.7  # linear albedo -> linear display value (scene-average albedo ~0.11 -> sRGB 100)
+#: What the ground texture holds: ``sRGB(albedo * TEXTURE_EXPOSURE)`` (scenes.radiance undoes it).
+TEXTURE_EXPOSURE = _EXPOSURE
 _OCTAVES_M = (0.4, 1.0, 2.5, 6.0, 15.0)  # value-noise feature sizes shared by all classes
 _OCTAVE_WIDTH = 1.1  # spread (in octaves) of a class's noise spectrum around its texture scale
 _HUE_SCALE_M = 4.0

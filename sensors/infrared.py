@@ -66,7 +66,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from scenes.cameras import CameraError, CameraIntrinsics
+from scenes.cameras import CameraError, CameraIntrinsics, pixel_rays
+from scenes.cameras import back_project as _back_project
 from scenes.fire import flame_temperature_k
 from scenes.landcover import SURFACES, LandCoverClass, surface_temperature_k
 from scenes.render import Frame
@@ -792,14 +793,8 @@ def block_fraction(flat_px: np.ndarray, intrinsics: CameraIntrinsics, supersampl
 # --------------------------------------------------------------------- scene maps
 @functools.lru_cache(maxsize=16)
 def _rays(intrinsics: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Normalised image coordinates of the columns and rows, and each ray's length per depth."""
-    k = intrinsics
-    xn = ((np.arange(k.width_px) - k.cx_px) / k.fx_px).astype(np.float32)
-    yn = ((np.arange(k.height_px) - k.cy_px) / k.fy_px).astype(np.float32)
-    norm = np.sqrt(1.0 + xn[None, :] ** 2 + yn[:, None] ** 2).astype(np.float32)
-    for a in (xn, yn, norm):
-        a.setflags(write=False)
-    return xn, yn, norm
+    """:func:`scenes.cameras.pixel_rays` (one home for the pinhole's ray geometry)."""
+    return pixel_rays(intrinsics)
 
 
 def back_project(
@@ -810,7 +805,7 @@ def back_project(
     rows: np.ndarray | None = None,
     cols: np.ndarray | None = None,
 ) -> np.ndarray:
-    """World points seen by pixels: ``p = t + R d (K^-1 [u, v, 1])``.
+    """World points seen by pixels (:func:`scenes.cameras.back_project`; errors as SensorError).
 
     Args:
         depth_m: (H, W) depth along the optical axis, metres (the render's).
@@ -825,19 +820,7 @@ def back_project(
     """
     k = intrinsics
     depth = _image("depth_m", depth_m, (k.height_px, k.width_px))
-    xn, yn, _ = _rays(k)
-    rot = np.asarray(rotation, dtype=np.float64)
-    pos = np.asarray(position_m, dtype=np.float64)
-    if rows is None:
-        d = depth.astype(np.float64)
-        u, v = xn[None, :].astype(np.float64), yn[:, None].astype(np.float64)
-    else:
-        d = depth[rows, cols].astype(np.float64)
-        u, v = xn[cols].astype(np.float64), yn[rows].astype(np.float64)
-    with np.errstate(invalid="ignore"):  # sky (inf depth) gives non-finite points
-        return np.stack(
-            [pos[i] + d * (rot[i, 0] * u + rot[i, 1] * v + rot[i, 2]) for i in range(3)], axis=-1
-        )
+    return _back_project(depth, rotation, position_m, k, rows, cols)
 
 
 @dataclass(frozen=True, eq=False)

@@ -128,19 +128,27 @@ def test_trace_is_physical():
 
 
 def test_integrator_matches_the_analytic_slab(monkeypatch):
-    # With flame present everywhere at one temperature, a ray crossing a path s of it
-    # receives B_c(T) (1 - exp(-kappa_c s)) and passes exp(-kappa_c s) of the light behind.
+    # With flame present at one temperature wherever the envelope is, a ray crossing a path s
+    # of it receives B_c(T) (1 - exp(-kappa_c s)) and passes exp(-kappa_c s) of the light
+    # behind. The march takes 16 equal steps across the tongue's box (depth 2 r along y) and
+    # counts the steps whose midpoints lie within the envelope's chord at the ray's height.
     vol = ff.FlameVolume(np.random.default_rng(2), TABLE, LAMBDA, samples=16)
 
-    def uniform(points, time_s, tongue, optics):
+    def uniform(points, time_s, base, radius, height_m, lean, optics):
         shape = np.asarray(points).shape[:-1]
         return np.ones(shape, dtype=bool), np.full(shape, 1500.0)
 
-    monkeypatch.setattr(vol, "field", uniform)
-    cam = np.array([0.0, -10.0, 1.0])
+    monkeypatch.setattr(vol, "_field_at", uniform)
+    z = 1.0
+    cam = np.array([0.0, -10.0, z])
     d = np.array([[0.0, 1.0, 0.0]])
     rad, tr = vol.trace(cam, d, np.array([np.inf]), [TONGUE], OPTICS, 0.0)
-    s = 2 * TONGUE.radius_m  # the bounding box's depth along y
+    r = TONGUE.radius_m
+    env = r * math.sqrt(1.0 - (z / L_M) / (1.0 + 3.5 * 0.35))
+    ds = 2 * r / 16
+    mids = -r + (np.arange(16) + 0.5) * ds
+    s = np.count_nonzero(np.abs(mids) <= env) * ds
+    assert 0.8 * 2 * r < s < 2 * r
     kappa = 0.8 * 600.0 / LAMBDA
     assert tr[0] == pytest.approx(np.exp(-kappa * s), rel=1e-5)
     assert rad[0] == pytest.approx(TABLE.raw(1500.0) * (1 - np.exp(-kappa * s)), rel=1e-5)

@@ -1,0 +1,558 @@
+"""The visual camera's radiance pass: one HDR image in physical units, from the world's renders.
+
+MuJoCo renders geometry; this module computes light. Per camera frame:
+
+1. **Passes.** One render gives the ground texture's albedo (the scene's lights set to a pure
+   ambient of 1, so each pixel shows its texture or material colour unlit) and depth; a second
+   gives each pixel's geom id. Flames, embers and smoke are left out of both: the flame is a
+   volume here (:mod:`scenes.flame_field`), so each pixel names the surface behind it.
+2. **Surfaces.** Back-projected through the true camera pose, each pixel has a world point, a
+   normal (the DEM's on terrain, the depth's screen-space normal elsewhere) and a linear
+   albedo: the ground texture's (built as ``sRGB(albedo * TEXTURE_EXPOSURE)`` by
+   :mod:`scenes.landcover`), or its material's measured reflectance (:data:`MEASURED_ALBEDO`).
+   Radiance, in the raw unit of :mod:`scenes.spectral` (a white Lambertian facing the sun
+   reads 1)::
+
+       L = rho (cos_s V + S (1 + n_z) / 2 + rho_g (sin h + S) (1 - n_z) / 2)
+
+   with ``cos_s = max(n . s, 0)``, ``V`` the sun's visibility (baked once: DEM self-shadow and
+   the shadows of trees, buildings and objects, crowns passing :data:`CANOPY_TRANSMITTANCE`),
+   ``S`` the sky's reading on a level white (:meth:`scenes.sky.SkyModel.irradiance_raw`),
+   ``(1 + n_z) / 2`` the isotropic sky-view factor of a tilted plane and ``(1 - n_z) / 2``
+   its view of the ground (Liu and Jordan, Solar Energy 4, 1960), ``rho_g`` the ground's mean
+   albedo. Burning ground glows and burnt ground is char (:data:`CHAR_ALBEDO`).
+3. **Sky** pixels take the sky model's radiance in their direction (a table over azimuth and
+   elevation, interpolated).
+4. **Air.** Koschmieder's law: a surface at distance ``d`` is seen as
+   ``L tau + L_h (1 - tau)``, ``tau = exp(-3.912 d / V_m)`` with the visibility ``V_m`` (the
+   range at which a black object keeps 2 % contrast) and ``L_h`` the horizon sky's radiance in
+   the ray's azimuth (the airlight).
+5. **Flames** are ray-marched through each fire's turbulent volume up to the surface behind,
+   composited over it (their emission attenuated by the air over the fire's distance).
+
+**Ground truth** (:class:`RadianceFrame`): a pixel shows fire where a flame's optical
+opacity reaches 1/2 or where it sees burning ground.
+
+Stated simplifications: no shadows cast on objects by other objects (their own shading is
+``n . s``); the isotropic sky; the ground-reflected term uses one mean albedo; Lambertian
+surfaces (water glint and smoke come next).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import mujoco
+import numpy as np
+
+from scenes.cameras import world_rays
+from scenes.flame_field import FlameOptics, FlameTongue, FlameVolume
+from scenes.landcover import TEXTURE_EXPOSURE
+from scenes.sky import SkyModel
+from scenes.spectral import BlackbodyColourTable, SpectralResponse, effective_wavelengths_nm
+
+__all__ = [
+    "CANOPY_TRANSMITTANCE",
+    "CHAR_ALBEDO",
+    "MEASURED_ALBEDO",
+    "AtmosphereConfig",
+    "RadianceFrame",
+    "RadianceRenderer",
+]
+
+#: Visible reflectance (linear, at about 650 / 550 / 450 nm) of the materials the world's
+#: meshes use (:data:`scenes.meshes.MATERIAL_KEYS`), read off published spectra and rounded:
+#: forest canopy (leaves with their own shading: Jensen, "Remote Sensing of the Environment",
+#: 2007, Landsat TM bands 3 / 2 / 1 over conifer and broadleaf stands); dry grass and
+#: senescent and autumn leaves, bark (ECOSTRESS spectral library, Meerdink et al., Remote
+#: Sens. Environ. 230, 2019); painted walls, shingle, clay tile and metal roofs (LBNL Cool
+#: Roof Rating Council data); aged asphalt (Pomerantz et al., LBNL-43442, 2003: 0.10-0.18);
+#: car paints, glass and tyre rubber (ECOSTRESS manmade materials).
+MEASURED_ALBEDO: dict[str, tuple[float, float, float]] = {
+    "bark": (0.12, 0.10, 0.08),
+    "foliage": (0.04, 0.08, 0.03),
+    "foliage_dry": (0.30, 0.25, 0.13),
+    "foliage_autumn": (0.35, 0.15, 0.04),
+    "wall": (0.65, 0.63, 0.58),
+    "roof": (0.10, 0.10, 0.10),
+    "roof_red": (0.40, 0.16, 0.10),
+    "roof_metal": (0.55, 0.56, 0.58),
+    "asphalt": (0.10, 0.10, 0.10),
+    "car_body": (0.05, 0.08, 0.20),
+    "car_body_orange": (0.70, 0.25, 0.03),
+    "glass": (0.05, 0.06, 0.07),
+    "tyre": (0.03, 0.03, 0.03),
+}
+#: Share of the sun a tree crown's shadow lets through: Beer-Lambert through the crown,
+#: ``exp(-G Omega LAI)`` with leaf area index 3, projection function ``G = 0.5`` (spherical
+#: leaf angles) and clumping ``Omega = 0.8`` (Chen and Black, Plant Cell Environ. 15, 1992).
+CANOPY_TRANSMITTANCE = math.exp(-0.5 * 0.8 * 3.0)
+#: Visible reflectance of freshly burnt ground (char and black ash: 0.04-0.06; Smith et al.,
+#: Int. J. Wildland Fire 19, 2010).
+CHAR_ALBEDO = 0.05
+_GROUND_ALBEDO = 0.11  # the scene-average albedo of the land cover (scenes.landcover)
+_EMBER_TEMPERATURE_K = 1100.0  # glowing char, 750-950 degC in moving air (Urban et al. 2019)
+_EMBER_COVER = 0.5  # share of a burning cell's ground glowing (the rest ash)
+_EMBER_EMISSIVITY = 0.9
+_KOSCHMIEDER = 3.912  # -ln(0.02): the 2 % contrast threshold that defines the visibility
+_SKY_TABLE_STEP_DEG = 0.5
+_SHADOW_RES_MIN_M = 0.25
+_SHADOW_MAX_PX = 2048
+_FLAME_OPACITY_TRUTH = 0.5
+_OCCLUDERS = ("vegetation", "building", "road_vehicle", "distractor", "other")
+_SRGB_DECODE = np.where(
+    np.arange(256) / 255.0 <= 0.04045,
+    np.arange(256) / 255.0 / 12.92,
+    ((np.arange(256) / 255.0 + 0.055) / 1.055) ** 2.4,
+).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class AtmosphereConfig:
+    """The air the visual camera looks through.
+
+    Attributes:
+        turbidity: Preetham's turbidity (2: very clear, 3: clear, 6: hazy), [1.7, 10].
+        visibility_m: meteorological visibility, metres (> 0): the distance at which a black
+            object keeps 2 % contrast against the horizon (20 km: a clear day).
+    """
+
+    turbidity: float = 3.0
+    visibility_m: float = 20_000.0
+
+    def __post_init__(self) -> None:
+        if not 1.7 <= float(self.turbidity) <= 10.0:
+            raise ValueError(f"atmosphere.turbidity: must be in [1.7, 10], got {self.turbidity!r}")
+        v = float(self.visibility_m)
+        if not (math.isfinite(v) and v > 0.0):
+            raise ValueError(f"atmosphere.visibility_m: must be > 0, got {self.visibility_m!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class RadianceFrame:
+    """One radiance image and what it shows.
+
+    Attributes:
+        radiance: (H, W, 3) float32 raw camera RGB (:mod:`scenes.spectral`'s unit), >= 0.
+        depth_m: (H, W) float32 depth along the optical axis (inf: sky).
+        geom_id: (H, W) int32 geom behind each pixel (flames and smoke left out; -1: sky).
+        flame_opacity: (H, W) float32 mean optical opacity of the flames along each ray.
+        fire_truth: (H, W) bool: a flame at least half opaque, or burning ground, in view.
+    """
+
+    radiance: np.ndarray
+    depth_m: np.ndarray
+    geom_id: np.ndarray
+    flame_opacity: np.ndarray
+    fire_truth: np.ndarray
+
+
+def _material_key(name: str) -> str | None:
+    for key in sorted(MEASURED_ALBEDO, key=len, reverse=True):
+        if name.endswith(key):
+            return key
+    return None
+
+
+class RadianceRenderer:
+    """Computes a world's visual radiance images for one camera response (module docstring).
+
+    Built once per world (it bakes the sun's shadows and the sky), then :meth:`render` per
+    frame. Randomness (the flames' turbulence) comes from ``rng``, one child stream per fire.
+
+    Args:
+        world: a built :class:`scenes.world.World`.
+        response: the camera's spectral response.
+        atmosphere: the air.
+        rng: seeds the flame volumes.
+    """
+
+    def __init__(
+        self,
+        world,
+        response: SpectralResponse,
+        atmosphere: AtmosphereConfig | None = None,
+        *,
+        rng: np.random.Generator,
+    ) -> None:
+        self.world = world
+        self.response = response
+        self.atmosphere = atmosphere or AtmosphereConfig()
+        sun = world.config.sun
+        self._sun = np.asarray(sun.direction, dtype=np.float64)
+        self.sky = SkyModel(self._sun, response, self.atmosphere.turbidity)
+        self._sky_level = self.sky.irradiance_raw().astype(np.float32)
+        self._sky_table = self._tabulate_sky()
+        self._inv_colour = np.linalg.inv(response.colour_matrix).T.astype(np.float32)
+        self._albedo_lut = self._geom_albedo()
+        self._category = np.asarray(world.geom_category)
+        self._terrain_code = world_categories(world).index("terrain")
+        self._normals = self._terrain_normals()
+        self._shadow, self._shadow_geo = self._bake_sun_visibility()
+        table = BlackbodyColourTable(response)
+        lam = effective_wavelengths_nm(response, 1400.0)
+        self._table = table
+        self._flames = {
+            f.config.fire_id: FlameVolume(child, table, lam)
+            for f, child in zip(world.fires, rng.spawn(len(world.fires)), strict=True)
+        }
+        self._ember = (
+            table.raw(_EMBER_TEMPERATURE_K) * np.float32(_EMBER_COVER * _EMBER_EMISSIVITY)
+        ).astype(np.float32)
+        self._hidden = np.concatenate(
+            [np.zeros(0, np.intp)]
+            + [f.geom_ids() for f in world.fires]
+            + [h.body_geom_ids() for h in world.vehicles.values()]
+        ).astype(np.intp)
+
+    # ------------------------------------------------------------------ baked once
+    def _tabulate_sky(self) -> np.ndarray:
+        step = _SKY_TABLE_STEP_DEG
+        el = np.radians(np.arange(0.0, 90.0 + step / 2, step))
+        az = np.radians(np.arange(0.0, 360.0 + step / 2, step))
+        ee, aa = np.meshgrid(el, az, indexing="ij")
+        d = np.stack([np.sin(aa) * np.cos(ee), np.cos(aa) * np.cos(ee), np.sin(ee)], axis=-1)
+        return self.sky.raw(d).astype(np.float32)  # (n_el, n_az, 3), azimuth from north
+
+    def _sky_lookup(self, dirs: np.ndarray, horizon: bool = False) -> np.ndarray:
+        """(N, 3) sky radiance in (N, 3) directions (or at the horizon of their azimuths)."""
+        step = _SKY_TABLE_STEP_DEG
+        az = np.degrees(np.arctan2(dirs[:, 0], dirs[:, 1])) % 360.0
+        el = np.zeros_like(az) if horizon else np.degrees(np.arcsin(np.clip(dirs[:, 2], 0, 1)))
+        return _sample(self._sky_table, az / step, el / step)
+
+    def _geom_albedo(self) -> np.ndarray:
+        """(ngeom, 3) float32 linear albedo per geom: measured by material key, else its colour."""
+        m = self.world.model
+        out = np.zeros((m.ngeom, 3), np.float32)
+        for g in range(m.ngeom):
+            mat = int(m.geom_matid[g])
+            key = None
+            if mat >= 0:
+                key = _material_key(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_MATERIAL, mat) or "")
+            if key is not None:
+                out[g] = MEASURED_ALBEDO[key]
+            elif mat >= 0:
+                out[g] = m.mat_rgba[mat, :3] * m.geom_rgba[g, :3]
+            else:
+                out[g] = m.geom_rgba[g, :3]
+        return out
+
+    def _terrain_normals(self) -> np.ndarray:
+        ter = self.world.terrain
+        gy, gx = np.gradient(ter.elevation_m, ter.resolution_m)
+        n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+        return (n / np.linalg.norm(n, axis=-1, keepdims=True)).astype(np.float32)
+
+    def _bake_sun_visibility(self):
+        """Sun visibility on the ground: DEM self-shadow times the objects' shadows."""
+        ter = self.world.terrain
+        s = self._sun
+        ny, nx = ter.shape
+        res = ter.resolution_m
+        x0, y0 = ter.origin_m
+        # DEM self-shadow: march towards the sun; a sample is lit unless terrain rises above
+        # the sun ray within the DEM.
+        cx = x0 + (np.arange(nx) + 0.5) * res
+        cy = y0 + (np.arange(ny) + 0.5) * res
+        gx, gy = np.meshgrid(cx, cy)
+        z = ter.elevation_m
+        lit = np.ones((ny, nx), bool)
+        horiz = math.hypot(s[0], s[1])
+        if horiz > 1e-9:
+            step = 0.5 * res
+            rise = s[2] / horiz  # metres up per metre along the ground
+            relief = float(z.max() - z.min())
+            n_steps = int(min(relief / max(rise, 1e-6), math.hypot(*ter.extent_m[2:4])) / step) + 1
+            ux, uy = s[0] / horiz, s[1] / horiz
+            for k in range(1, n_steps + 1):
+                d = k * step
+                xy = np.stack([gx + ux * d, gy + uy * d], axis=-1)
+                inside = (
+                    (xy[..., 0] >= x0)
+                    & (xy[..., 0] <= x0 + nx * res)
+                    & (xy[..., 1] >= y0)
+                    & (xy[..., 1] <= y0 + ny * res)
+                )
+                if not inside.any():
+                    break
+                above = ter.elevation_at(xy) > z + rise * d + 0.05
+                lit &= ~(above & inside)
+        # Objects: each occluder's vertices projected along the sun onto the level of its
+        # base, the convex hull filled with its transmittance.
+        extent = max(nx, ny) * res
+        sres = max(_SHADOW_RES_MIN_M, extent / _SHADOW_MAX_PX)
+        sx = math.ceil(nx * res / sres)
+        sy = math.ceil(ny * res / sres)
+        shade = np.ones((sy, sx), np.float32)
+        m, data = self.world.model, self.world.data
+        cats = world_categories(self.world)
+        codes = {cats.index(c) for c in _OCCLUDERS if c in cats}
+        veg = cats.index("vegetation") if "vegetation" in cats else -1
+        for g in range(m.ngeom):
+            c = int(self.world.geom_category[g])
+            if c not in codes or m.geom_rgba[g, 3] == 0.0:
+                continue
+            pts = _geom_points(m, data, g)
+            base = float(ter.elevation_at(data.geom_xpos[g][None, :2])[0])
+            drop = np.maximum(pts[:, 2] - base, 0.0) / max(s[2], 1e-6)
+            gxy = pts[:, :2] - drop[:, None] * s[None, :2]
+            px = np.round(
+                np.stack([(gxy[:, 0] - x0) / sres, (gxy[:, 1] - y0) / sres], axis=1) * 16.0
+            ).astype(np.int32)
+            hull = cv2.convexHull(px)
+            value = CANOPY_TRANSMITTANCE if c == veg else 0.0
+            layer = np.ones_like(shade)
+            cv2.fillConvexPoly(layer, hull, float(value), lineType=cv2.LINE_8, shift=4)
+            np.minimum(shade, layer, out=shade)
+        return lit.astype(np.float32), (x0, y0, sres, shade)
+
+    # ------------------------------------------------------------------ per frame
+    def _ground_lookup(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 3) DEM normals and (N,) sun visibility at ground points."""
+        ter = self.world.terrain
+        res = ter.resolution_m
+        x0, y0 = ter.origin_m
+        fx = (xy[:, 0] - x0) / res - 0.5
+        fy = (xy[:, 1] - y0) / res - 0.5
+        n = _sample(self._normals, fx, fy)
+        lit = _sample(self._shadow, fx, fy)
+        sx0, sy0, sres, shade = self._shadow_geo
+        obj = _sample(shade, (xy[:, 0] - sx0) / sres - 0.5, (xy[:, 1] - sy0) / sres - 0.5)
+        return n / np.linalg.norm(n, axis=1, keepdims=True), lit * obj
+
+    def render(self, renderer, vehicle: str, camera: str) -> RadianceFrame:
+        """The radiance image of ``vehicle``'s ``camera`` now (module docstring).
+
+        Args:
+            renderer: a :class:`scenes.render.SceneRenderer` of the camera's size.
+            vehicle: the vehicle.
+            camera: its camera (``"visual"``).
+        """
+        world = self.world
+        m = world.model
+        k = world.camera_intrinsics(vehicle, camera)
+        cam = world.camera_id(vehicle, camera)
+        saved = (m.light_ambient.copy(), m.light_diffuse.copy(), m.light_specular.copy())
+        m.light_ambient[:] = 1.0
+        m.light_diffuse[:] = 0.0
+        m.light_specular[:] = 0.0
+        try:
+            frame = renderer.render(
+                world.data, cam, rgb=True, depth=True, segmentation=True, hidden_geoms=self._hidden
+            )
+        finally:
+            m.light_ambient[:], m.light_diffuse[:], m.light_specular[:] = saved
+        pose = world.sensor_pose_true(vehicle, camera)
+        rot, pos = pose.rotation, pose.position_m
+        dirs = world_rays(k, rot)  # (H, W, 3)
+        depth = frame.depth_m
+        gid = frame.geom_id
+        h, w = depth.shape
+        ray_len = depth / np.maximum(
+            np.einsum("hwc,c->hw", dirs, rot[:, 2].astype(np.float32)), 1e-6
+        )
+        sky = ~np.isfinite(depth) | (gid < 0)
+        out = np.empty((h, w, 3), np.float32)
+        out[sky] = self._sky_lookup(dirs[sky])
+        surf = ~sky
+        idx = np.flatnonzero(surf.ravel())
+        d_s = dirs.reshape(-1, 3)[idx]
+        dist = ray_len.reshape(-1)[idx]
+        p = pos[None, :] + d_s.astype(np.float64) * dist[:, None]
+        g = gid.reshape(-1)[idx]
+        cat = self._category[g]
+        terrain = cat == self._terrain_code
+        # albedo: the ground texture (unlit render) or the geom's measured albedo
+        albedo = self._albedo_lut[g].copy()
+        codes = frame.rgb.reshape(-1, 3)[idx[terrain]]
+        albedo[terrain] = _SRGB_DECODE[codes] / np.float32(TEXTURE_EXPOSURE)
+        # normals
+        normals = _screen_normals(back=pos, points=p.reshape(-1, 3), idx=idx, shape=(h, w))
+        vis = np.ones(idx.size, np.float32)
+        if terrain.any():
+            n_t, vis_t = self._ground_lookup(p[terrain, :2])
+            normals[terrain] = n_t
+            vis[terrain] = vis_t
+        # fire on the ground: char under the flames and behind the front, embers glowing
+        emit = np.zeros((idx.size, 3), np.float32)
+        burning = np.zeros(idx.size, bool)
+        if terrain.any():
+            b, burnt = self._burn_state(p[terrain, :2])
+            t_idx = np.flatnonzero(terrain)
+            char = b | burnt
+            albedo[t_idx[char]] = CHAR_ALBEDO
+            emit[t_idx[b]] = self._ember
+            burning[t_idx[b]] = True
+        s = self._sun.astype(np.float32)
+        cos_s = np.maximum(normals @ s, 0.0) * vis
+        nz = normals[:, 2]
+        sky_l = self._sky_level[None, :]
+        light = (
+            cos_s[:, None]
+            + sky_l * (0.5 * (1.0 + nz))[:, None]
+            + np.float32(_GROUND_ALBEDO) * (s[2] + sky_l) * (0.5 * (1.0 - nz))[:, None]
+        )
+        rad = (albedo @ self._inv_colour).clip(0.0, None) * light + emit
+        tau = np.exp(-_KOSCHMIEDER * dist / self.atmosphere.visibility_m).astype(np.float32)
+        air = self._sky_lookup(d_s, horizon=True)
+        rad = rad * tau[:, None] + air * (1.0 - tau[:, None])
+        out.reshape(-1, 3)[idx] = rad
+        # flames
+        opacity = np.zeros(h * w, np.float32)
+        max_range = np.where(np.isfinite(ray_len), ray_len, np.inf).reshape(-1)
+        flat_dirs = dirs.reshape(-1, 3).astype(np.float64)
+        for fire in world.fires:
+            tongues, optics = fire_tongues(fire, world.time_s)
+            if not tongues:
+                continue
+            vol = self._flames[fire.config.fire_id]
+            em, tr = vol.trace(pos, flat_dirs, max_range, tongues, optics, world.time_s)
+            hit = np.flatnonzero((tr < 1.0).any(axis=1))
+            if hit.size == 0:
+                continue
+            d_fire = float(np.linalg.norm(tongues[0].base_m - pos))
+            t_air = math.exp(-_KOSCHMIEDER * d_fire / self.atmosphere.visibility_m)
+            flat = out.reshape(-1, 3)
+            flat[hit] = flat[hit] * tr[hit] + em[hit] * np.float32(t_air)
+            opacity[hit] = np.maximum(opacity[hit], 1.0 - tr[hit].mean(axis=1))
+        truth = opacity >= _FLAME_OPACITY_TRUTH
+        truth[idx[burning]] = True
+        return RadianceFrame(
+            radiance=np.maximum(out, 0.0),
+            depth_m=depth,
+            geom_id=gid,
+            flame_opacity=opacity.reshape(h, w),
+            fire_truth=truth.reshape(h, w),
+        )
+
+    def _burn_state(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) burning and burnt flags of ground points, from every fire's spread state."""
+        burning = np.zeros(xy.shape[0], bool)
+        burnt = np.zeros(xy.shape[0], bool)
+        t = self.world.time_s
+        for fire in self.world.fires:
+            sp = fire.spread
+            if hasattr(sp, "burning") and hasattr(sp, "origin_m"):
+                ny, nx = sp.shape
+                c = np.floor((xy[:, 0] - sp.origin_m[0]) / sp.resolution_m).astype(np.intp)
+                r = np.floor((xy[:, 1] - sp.origin_m[1]) / sp.resolution_m).astype(np.intp)
+                ok = (c >= 0) & (c < nx) & (r >= 0) & (r < ny)
+                if not ok.any():
+                    continue
+                bm, bt = sp.burning(t), sp.burnt(t)
+                burning[ok] |= bm[r[ok], c[ok]]
+                burnt[ok] |= bt[r[ok], c[ok]]
+            else:
+                truth = fire.truth(t)
+                if truth.burning:
+                    rr = np.hypot(*(xy - truth.centre_m[None, :2]).T)
+                    burning |= rr <= 0.5 * truth.diameter_m
+        return burning, burnt
+
+
+def _sample(image: np.ndarray, fx: np.ndarray, fy: np.ndarray) -> np.ndarray:
+    """Bilinear samples of a float32 (H, W) or (H, W, C) image at (N,) pixel coordinates.
+
+    ``cv2.remap`` on maps folded to rows of 1024 (its maps must stay under 32767 a side);
+    coordinates beyond the edge take the edge value.
+    """
+    n = fx.size
+    if n == 0:
+        return np.zeros((0, *image.shape[2:]), np.float32)
+    cols = 1024
+    rows = -(-n // cols)
+    mx = np.zeros(rows * cols, np.float32)
+    my = np.zeros(rows * cols, np.float32)
+    mx[:n], my[:n] = fx, fy
+    out = cv2.remap(
+        image,
+        mx.reshape(rows, cols),
+        my.reshape(rows, cols),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    return out.reshape(rows * cols, *image.shape[2:])[:n]
+
+
+def world_categories(world) -> tuple[str, ...]:
+    """The world's geom category names (index = code in ``world.geom_category``)."""
+    from scenes.world import CATEGORIES
+
+    return CATEGORIES
+
+
+def fire_tongues(fire, time_s: float) -> tuple[list[FlameTongue], FlameOptics]:
+    """The tongues of a fire now (its layout from the last geometry update) and its optics."""
+    truth = fire.truth(time_s)
+    cfg = fire.config
+    optics = FlameOptics(
+        base_temperature_k=cfg.base_temperature_k,
+        tip_temperature_k=cfg.tip_temperature_k,
+        absorption_per_m=cfg.absorption_per_m,
+        diameter_m=max(truth.diameter_m, 0.05),
+        heat_release_kw=truth.heat_release_kw,
+    )
+    layout = fire.tongue_layout()
+    if not truth.burning or layout is None:
+        return [], optics
+    xy, z0, radius, lean = layout
+    tongues = [
+        FlameTongue(np.array([x, y, z]), radius, truth.flame_height_m, lean)
+        for (x, y), z in zip(xy, z0, strict=True)
+    ]
+    return tongues, optics
+
+
+def _geom_points(m: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarray:
+    """World points on a geom's surface (mesh vertices, or its primitive's corners)."""
+    rot = data.geom_xmat[g].reshape(3, 3)
+    pos = data.geom_xpos[g]
+    size = m.geom_size[g]
+    t = int(m.geom_type[g])
+    if t == mujoco.mjtGeom.mjGEOM_MESH:
+        mid = int(m.geom_dataid[g])
+        a, n = int(m.mesh_vertadr[mid]), int(m.mesh_vertnum[mid])
+        local = m.mesh_vert[a : a + n].astype(np.float64)
+    elif t == mujoco.mjtGeom.mjGEOM_BOX:
+        local = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * size
+    else:
+        u = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1])).reshape(3, -1).T
+        u = u[np.any(u != 0, axis=1)].astype(np.float64)
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        if t == mujoco.mjtGeom.mjGEOM_SPHERE:
+            local = u * size[0]
+        elif t == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+            local = u * size
+        else:  # cylinder, capsule: radius, half-length
+            local = np.concatenate([u[:, :2] * size[0], u[:, 2:] * size[1]], axis=1)
+    return pos[None, :] + local @ rot.T
+
+
+def _screen_normals(*, back: np.ndarray, points: np.ndarray, idx: np.ndarray, shape) -> np.ndarray:
+    """(N, 3) float32 unit normals of surface pixels from their world points' image gradients.
+
+    Central differences of the back-projected points along the image rows and columns
+    (one-sided at edges and where a neighbour is sky), crossed and turned towards the camera.
+    """
+    h, w = shape
+    grid = np.full((h * w, 3), np.nan, np.float64)
+    grid[idx] = points
+    grid = grid.reshape(h, w, 3)
+    du = np.empty_like(grid)
+    dv = np.empty_like(grid)
+    du[:, 1:-1] = grid[:, 2:] - grid[:, :-2]
+    du[:, 0] = grid[:, 1] - grid[:, 0]
+    du[:, -1] = grid[:, -1] - grid[:, -2]
+    dv[1:-1] = grid[2:] - grid[:-2]
+    dv[0] = grid[1] - grid[0]
+    dv[-1] = grid[-1] - grid[-2]
+    n = np.cross(du, dv).reshape(-1, 3)[idx]
+    bad = ~np.all(np.isfinite(n), axis=1) | (np.linalg.norm(n, axis=1) < 1e-12)
+    n[bad] = back[None, :] - points[bad]  # facing the camera where no gradient exists
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    towards = np.einsum("ij,ij->i", n, back[None, :] - points) < 0
+    n[towards] *= -1.0
+    return n.astype(np.float32)
