@@ -1,0 +1,192 @@
+"""The visual radiance pass: sky pixels are the sky, shade is sky light alone, a ridge and an
+object cast their analytic shadows, far ground fades to the airlight, flames are orange."""
+
+import math
+
+import numpy as np
+import pytest
+
+from scenes import (
+    CameraIntrinsics,
+    ClutterConfig,
+    DistractorConfig,
+    FireConfig,
+    PayloadConfig,
+    SceneRenderer,
+    SunConfig,
+    Terrain,
+    VehicleConfig,
+    WorldConfig,
+    build_world,
+)
+from scenes.landcover import LandCover, LandCoverClass
+from scenes.radiance import AtmosphereConfig, RadianceRenderer
+from sensors.colour import NIKON_D5100
+
+_PX = (160, 120)
+SUN = SunConfig(azimuth_deg=180.0, elevation_deg=40.0)  # from the south
+
+
+def _world(elevation=None, fires=(), distractors=(), **kw):
+    n = 101
+    z = np.zeros((n, n)) if elevation is None else elevation
+    ter = Terrain(z, 2.0)
+    cover = LandCover(np.full((n, n), LandCoverClass.GRASS, np.uint8), 2.0)
+    payload = PayloadConfig(visual=CameraIntrinsics.from_hfov(60.0, *_PX))
+    cfg = WorldConfig(
+        terrain=ter,
+        land_cover=cover,
+        fires=fires,
+        distractors=distractors,
+        vehicles=(VehicleConfig("heliv", "heliv", (100.0, 60.0, 30.0), payload=payload),),
+        clutter=ClutterConfig(density_scale=0.0, buildings=0, road_vehicles=0),
+        sun=SUN,
+        offscreen_px=_PX,
+        **kw,
+    )
+    return build_world(cfg, np.random.default_rng(3))
+
+
+def _look(world, at, frm):
+    world.place_vehicle("heliv", np.asarray(frm, float), 0.0)
+    world.point_gimbal("heliv", np.asarray(at, float))
+    world.advance_to(world.time_s + 3.0)
+
+
+@pytest.fixture(scope="module")
+def flat(gl_backend):
+    return _world()
+
+
+def test_sky_pixels_are_the_sky_model(flat):
+    _look(flat, (100.0, 190.0, 25.0), (100.0, 40.0, 20.0))  # towards the horizon
+    rr = RadianceRenderer(flat, NIKON_D5100, rng=np.random.default_rng(0))
+    with SceneRenderer(flat.model, *_PX) as r:
+        f = rr.render(r, "heliv", "visual")
+    sky = f.geom_id < 0
+    assert 0.1 < sky.mean() < 0.9
+    pose = flat.sensor_pose_true("heliv", "visual")
+    from scenes.cameras import world_rays
+
+    d = world_rays(flat.camera_intrinsics("heliv", "visual"), pose.rotation)[sky]
+    want = rr.sky.raw(d)
+    assert f.radiance[sky] == pytest.approx(want, rel=0.02, abs=1e-4)  # a 0.5-degree table
+
+
+def test_level_ground_in_sun_and_in_shade(flat):
+    # Level ground reads rho (sin h + S) in the sun and rho S in full shade (S: the sky's
+    # reading on a level white), so pixel by pixel the ratio is S / (sin h + S). Rendered once
+    # as baked and once with the sun's visibility zeroed everywhere; clear air (no haze).
+    rr = RadianceRenderer(
+        flat, NIKON_D5100, AtmosphereConfig(visibility_m=1e12), rng=np.random.default_rng(0)
+    )
+    _look(flat, (100.0, 100.0, 0.0), (100.0, 100.0, 60.0))
+    with SceneRenderer(flat.model, *_PX) as r:
+        sunlit = rr.render(r, "heliv", "visual").radiance
+        rr._shadow_geo[3][:] = 0.0
+        shaded = rr.render(r, "heliv", "visual").radiance
+    s = rr._sky_level
+    want = s / (math.sin(math.radians(40.0)) + s)
+    ratio = shaded.reshape(-1, 3) / sunlit.reshape(-1, 3)
+    assert np.all(sunlit > 0)
+    assert ratio == pytest.approx(np.broadcast_to(want, ratio.shape), rel=1e-4)
+    # and grass in the sun is the grass albedo under a sun 40 degrees up, sky light included
+    g = sunlit[..., 1].mean()
+    assert 0.1 * (math.sin(math.radians(40.0)) + s[1]) < g < 0.2
+
+
+def test_a_ridge_shades_the_ground_behind_it_for_its_analytic_length(gl_backend):
+    # A 10 m step between the DEM rows at y = 99 m (high, south) and 101 m (low, north) with
+    # the sun in the south at 40 degrees: the low ground north of the top edge lies in its
+    # shadow for 10 / tan(40 deg) = 11.9 m (the samples are 2 m apart).
+    n = 101
+    z = np.zeros((n, n))
+    z[: n // 2, :] = 10.0  # rows are south to north: the south half is high
+    world = _world(elevation=z)
+    rr = RadianceRenderer(world, NIKON_D5100, rng=np.random.default_rng(0))
+    lit = rr._shadow  # DEM samples at (c + 0.5) * 2 m
+    col = lit[:, 50]
+    ys = (np.arange(n) + 0.5) * 2.0
+    edge, foot = ys[n // 2 - 1], ys[n // 2]
+    length = 10.0 / math.tan(math.radians(40.0))
+    shaded = ys[col < 0.5]
+    assert shaded.min() == foot
+    assert edge + length - 2.0 < shaded.max() <= edge + length
+    assert np.all(col[ys > edge + length] == 1.0)
+    assert np.all(col[ys <= edge] == 1.0)
+
+
+def test_an_object_casts_its_shadow_away_from_the_sun(gl_backend):
+    world = _world(distractors=(DistractorConfig("roof", "red_roof", (100.0, 100.0)),))
+    rr = RadianceRenderer(world, NIKON_D5100, rng=np.random.default_rng(0))
+    x0, y0, sres, shade = rr._shadow_geo
+
+    def at(x, y):
+        return shade[int((y - y0) / sres), int((x - x0) / sres)]
+
+    from scenes.radiance import _geom_points
+
+    ids = world.distractors[0].geom_ids()
+    top = max(float(_geom_points(world.model, world.data, int(g))[:, 2].max()) for g in ids)
+    reach = top / math.tan(math.radians(40.0))
+    half = max(
+        float(np.abs(_geom_points(world.model, world.data, int(g))[:, 1] - 100.0).max())
+        for g in ids
+    )
+    # the sun is due south: the shadow falls north of the object, up to `reach` past its top
+    assert at(100.0, 100.0 + half + 0.5 * reach) == 0.0
+    assert at(100.0, 100.0 + half + reach + 1.5) == 1.0
+    assert at(100.0, 100.0 - half - 1.5) == 1.0
+
+
+def test_far_ground_fades_to_the_airlight(gl_backend):
+    world = _world(atmosphere=None) if False else _world()
+    rr = RadianceRenderer(
+        world, NIKON_D5100, AtmosphereConfig(visibility_m=30.0), rng=np.random.default_rng(0)
+    )
+    _look(world, (100.0, 190.0, 0.0), (100.0, 10.0, 15.0))
+    with SceneRenderer(world.model, *_PX) as r:
+        f = rr.render(r, "heliv", "visual")
+    pose = world.sensor_pose_true("heliv", "visual")
+    from scenes.cameras import back_project, world_rays
+
+    p = back_project(
+        f.depth_m, pose.rotation, pose.position_m, world.camera_intrinsics("heliv", "visual")
+    )
+    far = (f.geom_id >= 0) & (np.linalg.norm(p - pose.position_m, axis=-1) > 120.0)
+    assert far.sum() > 100
+    d = world_rays(world.camera_intrinsics("heliv", "visual"), pose.rotation)[far]
+    d[:, 2] = 0.0
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    air = rr.sky.raw(np.concatenate([d[:, :2], np.zeros((d.shape[0], 1))], axis=1))
+    # tau = exp(-3.912 * 120 / 30) < 1.6e-7: the ground is gone into the airlight
+    assert f.radiance[far] == pytest.approx(air, rel=0.03, abs=1e-3)
+
+
+def test_flames_are_orange_and_are_the_truth(gl_backend):
+    world = _world(fires=(FireConfig("f", (100.0, 100.0), 2.0),))
+    rr = RadianceRenderer(world, NIKON_D5100, rng=np.random.default_rng(4))
+    _look(world, (100.0, 100.0, 1.0), (100.0, 80.0, 10.0))
+    with SceneRenderer(world.model, *_PX) as r:
+        frames = [rr.render(r, "heliv", "visual")]
+        world.advance_to(world.time_s + 0.3)
+        frames.append(rr.render(r, "heliv", "visual"))
+    for f in frames:
+        flame = f.flame_opacity > 0.5
+        assert flame.sum() > 50
+        assert np.array_equal(flame | (f.fire_truth & ~flame), f.fire_truth)
+        rgb = f.radiance[flame].mean(axis=0)
+        ground = f.radiance[(f.geom_id >= 0) & ~f.fire_truth].mean(axis=0)
+        assert rgb[0] / rgb[1] > 2.0 > 1.2 > ground[0] / ground[1]
+    assert not np.array_equal(frames[0].radiance, frames[1].radiance)  # flicker
+
+
+def test_same_seed_same_image(gl_backend):
+    out = []
+    for _ in range(2):
+        world = _world(fires=(FireConfig("f", (100.0, 100.0), 2.0),))
+        rr = RadianceRenderer(world, NIKON_D5100, rng=np.random.default_rng(4))
+        _look(world, (100.0, 100.0, 1.0), (100.0, 80.0, 10.0))
+        with SceneRenderer(world.model, *_PX) as r:
+            out.append(rr.render(r, "heliv", "visual").radiance)
+    np.testing.assert_array_equal(out[0], out[1])
