@@ -43,7 +43,7 @@ derived from them (the fire segmentation) must be brought back to the pinhole ge
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from statistics import NormalDist
 
@@ -51,10 +51,21 @@ import cv2
 import numpy as np
 
 from scenes.cameras import CameraIntrinsics
+from scenes.spectral import SpectralResponse
+from sensors.colour import NIKON_D5100
 from sensors.errors import SensorError
+from sensors.exposure import (
+    ExposureControl,
+    apply_glare,
+    metered_luminance,
+    motion_blur,
+    next_exposure_s,
+    unit_photon_rate,
+)
 
 __all__ = [
     "DEFAULT_VISUAL",
+    "RadianceCapture",
     "VisualCamera",
     "VisualCameraModel",
     "apply_blur",
@@ -253,6 +264,13 @@ class VisualCameraModel:
             the output is never normalised by the frame's maximum.
         tone: output curve, ``"srgb"`` (IEC 61966-2-1) or ``"linear"``.
         jpeg_quality: None (no compression) or the JPEG quality, 1..100.
+        f_number: the lens's f-number (radiance path: photons from the camera equation).
+        pixel_pitch_um: the pixel's side, micrometres (1.55: a 12 MP 1/2.3" sensor, the
+            class of small gimbal cameras, e.g. f/2.8 behind 1.55 um pixels).
+        lens_transmission: share of the light the lens passes.
+        glare_fraction: veiling glare index of the lens (ISO 9358; 1-4 % for camera lenses).
+        glare_r0_px: core radius of the glare tail, pixels.
+        exposure: the auto-exposure (:class:`sensors.exposure.ExposureControl`).
     """
 
     exposure_s: float = _EXPOSURE_S
@@ -273,6 +291,12 @@ class VisualCameraModel:
     white_level_dn: float | None = None
     tone: str = "srgb"
     jpeg_quality: int | None = None
+    f_number: float = 2.8
+    pixel_pitch_um: float = 1.55
+    lens_transmission: float = 0.9
+    glare_fraction: float = 0.02
+    glare_r0_px: float = 2.0
+    exposure: ExposureControl = field(default_factory=ExposureControl)
 
     def __post_init__(self) -> None:
         for name in ("exposure_s", "full_well_e", "gain_dn_per_e", "photons_per_unit_radiance"):
@@ -301,6 +325,16 @@ class VisualCameraModel:
                     f"white_level_dn: must lie in (black_level_dn={black}, {max_dn}], got {white}"
                 )
             object.__setattr__(self, "white_level_dn", white)
+        for name in ("f_number", "pixel_pitch_um", "glare_r0_px"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+        lt = _finite("lens_transmission", self.lens_transmission)
+        if not 0.0 < lt <= 1.0:
+            raise SensorError(f"lens_transmission: must be in (0, 1], got {lt!r}")
+        gf = _finite("glare_fraction", self.glare_fraction)
+        if not 0.0 <= gf < 1.0:
+            raise SensorError(f"glare_fraction: must be in [0, 1), got {gf!r}")
+        if not isinstance(self.exposure, ExposureControl):
+            raise SensorError(f"exposure: need an ExposureControl, got {self.exposure!r}")
         if self.tone not in ("srgb", "linear"):
             raise SensorError(f"tone: must be 'srgb' or 'linear', got {self.tone!r}")
         if self.jpeg_quality is not None:
@@ -913,7 +947,11 @@ class VisualCamera:
     """
 
     def __init__(
-        self, model: VisualCameraModel, intrinsics: CameraIntrinsics, rng: np.random.Generator
+        self,
+        model: VisualCameraModel,
+        intrinsics: CameraIntrinsics,
+        rng: np.random.Generator,
+        response: SpectralResponse = NIKON_D5100,
     ) -> None:
         self._model = _check_model(model)
         self._k = _check_intrinsics(intrinsics)
@@ -923,6 +961,13 @@ class VisualCamera:
         self._distortion = distortion_maps(k, m.k1, m.k2) if m.distorted else None
         ri = vignetting_map(k, m.vignetting, k1=m.k1, k2=m.k2) if m.vignetting > 0.0 else None
         self._gain = _gain_map(m, ri, (*self._size, 3))
+        self._ri = ri
+        self.response = response
+        rate = unit_photon_rate(response, m.f_number, m.pixel_pitch_um * 1e-6, m.lens_transmission)
+        self._unit_e_per_s = (rate * m.quantum_efficiency).astype(np.float32)  # (3,)
+        self._wb = (self._unit_e_per_s[1] / self._unit_e_per_s).astype(np.float32)
+        self._ccm = np.asarray(response.colour_matrix, dtype=np.float32)
+        self._exposure_s: float | None = None
 
     @property
     def model(self) -> VisualCameraModel:
@@ -997,3 +1042,96 @@ class VisualCamera:
             the image in the ideal pinhole geometry the fuser assumes.
         """
         return undistort_image(image, self._k, self._model.k1, self._model.k2, nearest=nearest)
+
+    # ------------------------------------------------------------------ radiance path
+    @property
+    def exposure_s(self) -> float | None:
+        """The exposure the next radiance capture will use (None before the first)."""
+        return self._exposure_s
+
+    def reset_exposure(self) -> None:
+        """Forget the auto-exposure state (the next capture meters itself)."""
+        self._exposure_s = None
+
+    def capture_radiance(
+        self, radiance: np.ndarray, *, angular_rate_rad_s: np.ndarray | None = None
+    ) -> RadianceCapture:
+        """The camera's image of an HDR radiance frame (:mod:`scenes.radiance`'s unit).
+
+        Optics (distortion, veiling glare, the Gaussian PSF, motion blur over the exposure,
+        vignetting), then the sensor: electrons from the camera equation
+        (:func:`sensors.exposure.unit_photon_rate`, the quantum efficiency, the exposure
+        time), EMVA 1288 noise and the full-well and ADC clips on the sensor's own
+        (unbalanced) channels; then the camera's processing: white balance, the colour matrix,
+        the fixed white level and the tone curve. Auto-exposure meters each frame for the
+        next (the first frame meters itself).
+
+        Args:
+            radiance: (H, W, 3) float32 raw radiance (>= 0) of the camera's size.
+            angular_rate_rad_s: (3,) the camera's angular velocity in its own axes (x right,
+                y down, z forward), rad/s; None: still.
+
+        Returns:
+            the capture.
+
+        Raises:
+            SensorError: for a wrong size, shape or non-finite / negative radiance.
+        """
+        m = self._model
+        lin = np.asarray(radiance, dtype=np.float32)
+        if lin.shape != (*self._size, 3):
+            raise SensorError(
+                f"radiance: shape {lin.shape} does not match the camera's "
+                f"({self._size[0]}, {self._size[1]}, 3)"
+            )
+        if not np.all(np.isfinite(lin)) or float(lin.min(initial=0.0)) < 0.0:
+            raise SensorError("radiance: values must be finite and >= 0")
+        metered = metered_luminance(lin @ self._ccm.T, m.exposure)
+        if self._exposure_s is None:
+            self._exposure_s = next_exposure_s(
+                metered, float(self._unit_e_per_s[1]), m.full_well_e, m.exposure
+            )
+        t = self._exposure_s
+        if self._distortion is not None:
+            lin = _remap(lin, self._distortion, False, cv2.BORDER_REPLICATE)
+        if m.glare_fraction > 0.0:
+            lin = apply_glare(lin, m.glare_fraction, m.glare_r0_px)
+        if m.blur_sigma_px > 0.0:
+            lin = apply_blur(lin, m.blur_sigma_px)
+        if angular_rate_rad_s is not None:
+            w = np.asarray(angular_rate_rad_s, dtype=np.float64)
+            # turning about y moves the image along x, about x along y (pinhole, small angles)
+            lin = motion_blur(lin, self._k.fx_px * w[1] * t, -self._k.fy_px * w[0] * t)
+        scale = self._unit_e_per_s * np.float32(t)
+        mu = lin * scale
+        if self._ri is not None:
+            mu *= self._ri[..., None]
+        mu += np.float32(m.dark_electrons)
+        dn = _emva_noise(mu, m, self._rng, _EXACT_POISSON_BELOW_E)
+        signal = (dn.astype(np.float32) - np.float32(m.black_level_dn)) * self._wb
+        srgb = signal @ self._ccm.T / np.float32(m.white_dn - m.black_level_dn)
+        np.clip(srgb, 0.0, 1.0, out=srgb)
+        if m.tone == "srgb":
+            srgb = _srgb_encode(srgb)
+        image = np.rint(srgb * 255.0).astype(np.uint8)
+        if m.jpeg_quality is not None:
+            image = jpeg_roundtrip(image, m.jpeg_quality)
+        self._exposure_s = next_exposure_s(
+            metered, float(self._unit_e_per_s[1]), m.full_well_e, m.exposure
+        )
+        return RadianceCapture(image=image, raw_dn=dn, exposure_s=t)
+
+
+@dataclass(frozen=True, eq=False)
+class RadianceCapture:
+    """One capture of a radiance frame.
+
+    Attributes:
+        image: (H, W, 3) uint8 sRGB output.
+        raw_dn: (H, W, 3) uint16 sensor DN (before white balance and colour correction).
+        exposure_s: the exposure time used, seconds.
+    """
+
+    image: np.ndarray
+    raw_dn: np.ndarray
+    exposure_s: float
