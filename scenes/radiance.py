@@ -51,6 +51,7 @@ from scenes.cameras import world_rays
 from scenes.flame_field import FlameOptics, FlameTongue, FlameVolume
 from scenes.landcover import TEXTURE_EXPOSURE
 from scenes.sky import SkyModel
+from scenes.smoke import SmokeOptics, SmokePlume
 from scenes.spectral import BlackbodyColourTable, SpectralResponse, effective_wavelengths_nm
 
 __all__ = [
@@ -194,10 +195,14 @@ class RadianceRenderer:
         table = BlackbodyColourTable(response)
         lam = effective_wavelengths_nm(response, 1400.0)
         self._table = table
-        self._flames = {
-            f.config.fire_id: FlameVolume(child, table, lam)
-            for f, child in zip(world.fires, rng.spawn(len(world.fires)), strict=True)
-        }
+        self._lambda = lam
+        self._flames = {}
+        self._smoke = {}
+        for f, child in zip(world.fires, rng.spawn(len(world.fires)), strict=True):
+            flame_rng, smoke_rng = child.spawn(2)
+            self._flames[f.config.fire_id] = FlameVolume(flame_rng, table, lam)
+            if f.config.smoke_puffs > 0:
+                self._smoke[f.config.fire_id] = SmokePlume(smoke_rng, self._sun, self._sky_level)
         self._ember = (
             table.raw(_EMBER_TEMPERATURE_K) * np.float32(_EMBER_COVER * _EMBER_EMISSIVITY)
         ).astype(np.float32)
@@ -418,6 +423,25 @@ class RadianceRenderer:
             flat = out.reshape(-1, 3)
             flat[hit] = flat[hit] * tr[hit] + em[hit] * np.float32(t_air)
             opacity[hit] = np.maximum(opacity[hit], 1.0 - tr[hit].mean(axis=1))
+        for fire in world.fires:
+            plume = self._smoke.get(fire.config.fire_id)
+            truth_f = fire.truth(world.time_s)
+            if plume is None or not truth_f.burning:
+                continue
+            tongues, optics = fire_tongues(fire, world.time_s)
+            src = SmokeOptics(
+                base_m=truth_f.centre_m,
+                base_radius_m=0.5 * truth_f.diameter_m,
+                flame_height_m=truth_f.flame_height_m,
+                heat_release_kw=truth_f.heat_release_kw,
+                wind_m_s=np.asarray(world.config.wind_m_s, dtype=np.float64),
+                fire_intensity=self._flame_intensity(optics, truth_f),
+            )
+            em, tr = plume.trace(pos, flat_dirs, max_range, src, world.time_s)
+            hit = np.flatnonzero(tr < 1.0)
+            if hit.size:
+                flat = out.reshape(-1, 3)
+                flat[hit] = flat[hit] * tr[hit, None] + em[hit]
         truth = opacity >= _FLAME_OPACITY_TRUTH
         truth[idx[burning]] = True
         return RadianceFrame(
@@ -427,6 +451,28 @@ class RadianceRenderer:
             flame_opacity=opacity.reshape(h, w),
             fire_truth=truth.reshape(h, w),
         )
+
+    def _flame_intensity(self, optics: FlameOptics, truth) -> np.ndarray:
+        """(3,) the flames' radiant intensity sideways, raw unit x m^2 (the smoke's fire light).
+
+        Their projected area ``D L`` times the mean presence over the tongue's height
+        (:func:`scenes.flame_field.intermittency` averaged over 0..2.2 L), the emissivity
+        across one diameter per channel, and the mean black-body radiance over the soot's
+        temperature distribution at mid-height (64 normal quantiles: the hot tail matters).
+        """
+        from statistics import NormalDist
+
+        from scenes.flame_field import _SOOT_COOLING_PER_L, _TEMPERATURE_RMS_K, intermittency
+
+        q = np.array([NormalDist().inv_cdf((i + 0.5) / 64) for i in range(64)])
+        t_mid = optics.base_temperature_k * (1.0 - _SOOT_COOLING_PER_L * 0.5)
+        b = self._table.raw(np.maximum(t_mid + _TEMPERATURE_RMS_K * q, 300.0)).mean(axis=0)
+        zz = np.linspace(0.0, 2.2, 45)
+        presence = float(intermittency(zz).mean()) * 2.2
+        kappa = optics.absorption_per_m * 600.0 / self._lambda
+        eps = 1.0 - np.exp(-kappa * max(truth.diameter_m, 0.05))
+        area = max(truth.diameter_m, 0.05) * truth.flame_height_m * presence / 2.2
+        return (b * eps * area).astype(np.float32)
 
     def _burn_state(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N,) burning and burnt flags of ground points, from every fire's spread state."""
