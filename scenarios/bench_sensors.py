@@ -16,6 +16,11 @@ MARVIN hovering 40 m above another, its UV boresight at nadir.
 * ``segment_visual_ms`` / ``segment_ir_ms``: segmentation of a 640 x 480 frame (visual: each
   call pushes the next of ten distinct frames into a full flicker buffer; IR: a threshold
   trained on the frame's own flame pixels at a 4e-4 pixel false-positive rate).
+* ``visual_total_ms_640x480`` / ``visual_total_ms_320x240``: the physically based visual
+  camera end to end, every realism feature on: the radiance pass (:mod:`scenes.radiance`:
+  the two renders, shading, sky, air, flame and smoke volumes) plus the camera chain
+  (:meth:`sensors.visual.VisualCamera.capture_radiance`); ``radiance_ms_*`` the pass alone.
+  Bars (issue 13): <= 60 and <= 150 ms.
 * ``visual_ms`` and ``ir_ms``: the issue's keys, ``{"640x480": ..., "320x240": ...}`` (IR at
   super-sampling 1).
 
@@ -35,6 +40,8 @@ import numpy as np
 
 from scenarios.bench_scenes import _central_fire, paper_field_config
 from scenes import CameraIntrinsics, PayloadConfig, SceneRenderer, build_world
+from scenes.radiance import RadianceRenderer
+from sensors.colour import NIKON_D5100
 from sensors.infrared import InfraredCamera, InfraredCameraModel, supersampled_intrinsics
 from sensors.segmentation import (
     FlickerBuffer,
@@ -120,6 +127,17 @@ def run_bench(repeats: int = 20) -> dict[str, object]:
                     lambda world=world, r=r: world.render(r, "heliv", "visual"),
                     max(3, repeats // 4),
                 )
+                rr = RadianceRenderer(world, NIKON_D5100, rng=np.random.default_rng(2))
+
+                def total(world=world, r=r, rr=rr, vis=vis):
+                    world.advance_to(world.time_s + 0.1)  # flames and smoke move on
+                    return vis.capture_radiance(rr.render(r, "heliv", "visual").radiance)
+
+                out[f"visual_total_ms_{w}x{h}"] = _median_ms(total, max(3, repeats // 2))
+                out[f"radiance_ms_{w}x{h}"] = _median_ms(
+                    lambda world=world, r=r, rr=rr: rr.render(r, "heliv", "visual"),
+                    max(3, repeats // 4),
+                )
                 if w == 640:
                     frames = []
                     for _ in range(10):
@@ -157,5 +175,7 @@ def run_bench(repeats: int = 20) -> dict[str, object]:
         "segment_visual_ms<=20": out["segment_visual_ms"] <= 20.0,
         "segment_ir_ms<=20": out["segment_ir_ms"] <= 20.0,
         "uv_ms<=5": out["uv_ms"] <= 5.0,
+        "visual_total_ms_320x240<=60": out["visual_total_ms_320x240"] <= 60.0,
+        "visual_total_ms_640x480<=150": out["visual_total_ms_640x480"] <= 150.0,
     }
     return out

@@ -78,6 +78,7 @@ from scenes import (
     waypoint_trajectory,
 )
 from scenes.navigation import HELIV_NAV, MARVIN_NAV, NavigationErrorModel
+from scenes.radiance import RadianceRenderer
 from scenes.terrain import Terrain, jacksboro_terrain, load_dem
 from sensors.calibration import load_calibration
 from sensors.errors import SensorError
@@ -525,6 +526,7 @@ class _Mission:
         self.renderers: dict[str, SceneRenderer] = {}
         self.ir_cam: InfraredCamera | None = None
         self.vis_cam: VisualCamera | None = None
+        self.radiance: RadianceRenderer | None = None
         self.rates = {"uv": self.searcher.sensors.uv.rate_hz}
         if self.confirmer is not None:
             sensors = self.confirmer.sensors
@@ -538,6 +540,14 @@ class _Mission:
             if sensors.visual is not None:
                 k_vis = self.world.camera_intrinsics(self.confirmer.name, "visual")
                 self.vis_cam = VisualCamera(DEFAULT_VISUAL, k_vis, r_vis)
+                if sensors.visual.rendering == "physical":
+                    # the flames' and smoke's turbulence: its own stream (purpose 6)
+                    self.radiance = RadianceRenderer(
+                        self.world,
+                        self.vis_cam.response,
+                        s.world.atmosphere,
+                        rng=np.random.default_rng([s.seed, 6]),
+                    )
                 self.renderers["visual"] = SceneRenderer(
                     self.world.model, k_vis.width_px, k_vis.height_px
                 )
@@ -693,14 +703,18 @@ class _Mission:
             # exact cadence at any rate up to the tick's; after a gap (transit), restart
             due = self.next_due[cam] + 1.0 / self.rates[cam]
             self.next_due[cam] = due if due > t else t + 1.0 / self.rates[cam]
-            frame = world.render(
-                self.renderers[cam],
-                conf.name,
-                cam,
-                rgb=cam == "visual",
-                depth=True,
-                segmentation=True,
-            )
+            physical = cam == "visual" and self.radiance is not None
+            if physical:
+                frame = self.radiance.render(self.renderers[cam], conf.name, cam)
+            else:
+                frame = world.render(
+                    self.renderers[cam],
+                    conf.name,
+                    cam,
+                    rgb=cam == "visual",
+                    depth=True,
+                    segmentation=True,
+                )
             t0 = _clock(log, "rendering", t0)
             if cam == "ir":
                 img = self.ir_cam.image_from_frame(
@@ -712,11 +726,15 @@ class _Mission:
                 truth = img.temperature_k >= _BURNING_K
                 k = self.ir_cam.intrinsics
             else:
-                raw = display = self.vis_cam.capture(frame.rgb)
+                if physical:
+                    raw = display = self.vis_cam.capture_radiance(frame.radiance).image
+                    truth = frame.fire_truth
+                else:
+                    raw = display = self.vis_cam.capture(frame.rgb)
+                    truth = world.category_mask(frame.geom_id, "flame", "embers")
                 t0 = _clock(log, "sensors", t0)
                 mask = np.asarray(self.seg.segment_visual(display), bool)
                 self.visual_since_reset += 1
-                truth = world.category_mask(frame.geom_id, "flame", "embers")
                 k = world.camera_intrinsics(conf.name, "visual")
             t0 = _clock(log, "segmentation", t0)
             est = world.sensor_pose_estimate(conf.name, cam)

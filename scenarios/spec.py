@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from scenarios.strict_yaml import YamlInputError, excerpt, load_yaml
+from scenes.radiance import AtmosphereConfig
 from scenes.world import ClutterConfig, SunConfig
 
 TICK_S = 0.1
@@ -195,6 +196,8 @@ class WorldSpec:
         wind_m_s: (east, north) mean wind, m/s.
         sun: sun and air (the world's own :class:`scenes.SunConfig`, validated by it).
         clutter: vegetation and objects (:class:`scenes.ClutterConfig`).
+        atmosphere: the air the physically based visual camera looks through (turbidity,
+            visibility; :class:`scenes.radiance.AtmosphereConfig`).
     """
 
     terrain: TerrainSpec = field(default_factory=TerrainSpec)
@@ -203,6 +206,7 @@ class WorldSpec:
     wind_m_s: tuple[float, float] = (2.0, 1.0)
     sun: SunConfig = field(default_factory=SunConfig)
     clutter: ClutterConfig = field(default_factory=ClutterConfig)
+    atmosphere: AtmosphereConfig = field(default_factory=AtmosphereConfig)
 
 
 @dataclass(frozen=True)
@@ -214,6 +218,10 @@ class CameraSpec:
         width_px, height_px: image size.
         hfov_deg: horizontal field of view, degrees.
         supersample: IR only: render at this many samples per pixel side (sub-pixel flames).
+        rendering: visual only: ``lit_colours`` (MuJoCo's lit 8-bit colours taken as linear
+            light, the bench's images so far) or ``physical`` (the HDR radiance pass of
+            :mod:`scenes.radiance` through the auto-exposed camera: issue 13, being built;
+            several times slower on the CPU for now).
     """
 
     rate_hz: float = 1.0
@@ -221,6 +229,7 @@ class CameraSpec:
     height_px: int = 240
     hfov_deg: float = 45.0
     supersample: int = 2
+    rendering: Literal["lit_colours", "physical"] = "lit_colours"
 
 
 @dataclass(frozen=True)

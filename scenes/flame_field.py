@@ -148,26 +148,36 @@ class TurbulenceField:
             f = np.real(np.fft.ifftn(white * amp))
             chans.append((f - f.mean()) / f.std())
         self._grid = np.ascontiguousarray(np.stack(chans, axis=-1), dtype=np.float32)
+        # one periodic copy of the first plane on each axis, flattened: the eight corners of a
+        # cell are fixed offsets from its first, with no wrap-around per corner
+        padded = np.pad(self._grid, ((0, 1), (0, 1), (0, 1), (0, 0)), mode="wrap")
+        self._padded = np.ascontiguousarray(padded.reshape(-1, 2))
 
     def sample(self, q: np.ndarray) -> np.ndarray:
         """(..., 2) float32 field values at (..., 3) lattice coordinates (periodic)."""
         q = np.asarray(q, dtype=np.float64)
+        lead = q.shape[:-1]
+        q = q.reshape(-1, 3)
         base = np.floor(q)
         f = (q - base).astype(np.float32)
-        i = base.astype(np.int64)
         nx, ny, nz = self.shape
-        x0, y0, z0 = i[..., 0] % nx, i[..., 1] % ny, i[..., 2] % nz
-        x1, y1, z1 = (x0 + 1) % nx, (y0 + 1) % ny, (z0 + 1) % nz
-        fx, fy, fz = (f[..., j, None] for j in range(3))
-        g = self._grid
+        i = base.astype(np.int64)
+        sx, sy = (ny + 1) * (nz + 1), nz + 1  # strides of the padded lattice
+        idx = (i[:, 0] % nx) * sx + (i[:, 1] % ny) * sy + (i[:, 2] % nz)
+        g = self._padded
+        fx, fy, fz = f[:, 0:1], f[:, 1:2], f[:, 2:3]
 
-        def lerp_x(y, z):
-            a, b = g[x0, y, z], g[x1, y, z]
-            return a + fx * (b - a)
+        def along_z(j):
+            a = g[j]
+            return a + fz * (g[j + 1] - a)
 
-        c0 = lerp_x(y0, z0) + fy * (lerp_x(y1, z0) - lerp_x(y0, z0))
-        c1 = lerp_x(y0, z1) + fy * (lerp_x(y1, z1) - lerp_x(y0, z1))
-        return c0 + fz * (c1 - c0)
+        c00 = along_z(idx)
+        c01 = along_z(idx + sy)
+        c10 = along_z(idx + sx)
+        c11 = along_z(idx + sx + sy)
+        c0 = c00 + fy * (c01 - c00)
+        c1 = c10 + fy * (c11 - c10)
+        return (c0 + fx * (c1 - c0)).reshape(*lead, 2)
 
 
 @dataclass(frozen=True)
@@ -297,6 +307,11 @@ class FlameVolume:
         return present, np.maximum(temp, _AMBIENT_K)
 
     # ----------------------------------------------------------------- rendering
+    def bounds(self, tongues: list[FlameTongue]) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, hi)`` corners of the axis-aligned box that holds all the tongues' volumes."""
+        boxes = [self._box(t) for t in tongues]
+        return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+
     def _box(self, tongue: FlameTongue) -> tuple[np.ndarray, np.ndarray]:
         top = _TOP_FRACTION * tongue.height_m
         shift = np.array([*(tongue.lean * top), top])
@@ -341,9 +356,7 @@ class FlameVolume:
         trans = np.ones((n, 3), dtype=np.float32)
         if not tongues:
             return out, trans
-        boxes = [self._box(t) for t in tongues]
-        lo = np.min([b[0] for b in boxes], axis=0)
-        hi = np.max([b[1] for b in boxes], axis=0)
+        lo, hi = self.bounds(tongues)
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = 1.0 / d
             t_lo = (lo - o) * inv

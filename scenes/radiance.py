@@ -31,7 +31,9 @@ MuJoCo renders geometry; this module computes light. Per camera frame:
    composited over it (their emission attenuated by the air over the fire's distance).
 
 **Ground truth** (:class:`RadianceFrame`): a pixel shows fire where a flame's optical
-opacity reaches 1/2 or where it sees burning ground.
+opacity reaches 1/2 (decision: the burning ground under the flames is char with an ember glow
+a daylight camera cannot see, ~1 % of the ground's radiance at 1100 K; real annotations mark
+the flames, so that is what the truth marks).
 
 Stated simplifications: no shadows cast on objects by other objects (their own shading is
 ``n . s``); the isotropic sky; the ground-reflected term uses one mean albedo; Lambertian
@@ -102,6 +104,7 @@ _SKY_TABLE_STEP_DEG = 0.5
 _SHADOW_RES_MIN_M = 0.25
 _SHADOW_MAX_PX = 2048
 _FLAME_OPACITY_TRUTH = 0.5
+_SMOKE_GRID_PX = 160  # the smoke is traced on a grid this many columns across the image
 _OCCLUDERS = ("vegetation", "building", "road_vehicle", "distractor", "other")
 _SRGB_DECODE = np.where(
     np.arange(256) / 255.0 <= 0.04045,
@@ -140,7 +143,7 @@ class RadianceFrame:
         depth_m: (H, W) float32 depth along the optical axis (inf: sky).
         geom_id: (H, W) int32 geom behind each pixel (flames and smoke left out; -1: sky).
         flame_opacity: (H, W) float32 mean optical opacity of the flames along each ray.
-        fire_truth: (H, W) bool: a flame at least half opaque, or burning ground, in view.
+        fire_truth: (H, W) bool: a flame at least half opaque in view (module docstring).
     """
 
     radiance: np.ndarray
@@ -383,14 +386,12 @@ class RadianceRenderer:
             vis[terrain] = vis_t
         # fire on the ground: char under the flames and behind the front, embers glowing
         emit = np.zeros((idx.size, 3), np.float32)
-        burning = np.zeros(idx.size, bool)
         if terrain.any():
             b, burnt = self._burn_state(p[terrain, :2])
             t_idx = np.flatnonzero(terrain)
             char = b | burnt
             albedo[t_idx[char]] = CHAR_ALBEDO
             emit[t_idx[b]] = self._ember
-            burning[t_idx[b]] = True
         s = self._sun.astype(np.float32)
         cos_s = np.maximum(normals @ s, 0.0) * vis
         nz = normals[:, 2]
@@ -405,30 +406,36 @@ class RadianceRenderer:
         air = self._sky_lookup(d_s, horizon=True)
         rad = rad * tau[:, None] + air * (1.0 - tau[:, None])
         out.reshape(-1, 3)[idx] = rad
-        # flames
-        opacity = np.zeros(h * w, np.float32)
-        max_range = np.where(np.isfinite(ray_len), ray_len, np.inf).reshape(-1)
-        flat_dirs = dirs.reshape(-1, 3).astype(np.float64)
+        # flames, at full resolution over their boxes' footprints in the image
+        opacity = np.zeros((h, w), np.float32)
+        max_range = np.where(np.isfinite(ray_len), ray_len, np.inf).astype(np.float64)
         for fire in world.fires:
             tongues, optics = fire_tongues(fire, world.time_s)
             if not tongues:
                 continue
             vol = self._flames[fire.config.fire_id]
-            em, tr = vol.trace(pos, flat_dirs, max_range, tongues, optics, world.time_s)
-            hit = np.flatnonzero((tr < 1.0).any(axis=1))
-            if hit.size == 0:
+            rect = _screen_rect(*vol.bounds(tongues), rot, pos, k)
+            if rect is None:
                 continue
+            r0, r1, c0, c1 = rect
+            d_rect = dirs[r0:r1, c0:c1].reshape(-1, 3).astype(np.float64)
+            em, tr = vol.trace(
+                pos, d_rect, max_range[r0:r1, c0:c1].reshape(-1), tongues, optics, world.time_s
+            )
             d_fire = float(np.linalg.norm(tongues[0].base_m - pos))
-            t_air = math.exp(-_KOSCHMIEDER * d_fire / self.atmosphere.visibility_m)
-            flat = out.reshape(-1, 3)
-            flat[hit] = flat[hit] * tr[hit] + em[hit] * np.float32(t_air)
-            opacity[hit] = np.maximum(opacity[hit], 1.0 - tr[hit].mean(axis=1))
+            t_air = np.float32(math.exp(-_KOSCHMIEDER * d_fire / self.atmosphere.visibility_m))
+            shape = (r1 - r0, c1 - c0, 3)
+            view = out[r0:r1, c0:c1]
+            view[:] = view * tr.reshape(shape) + em.reshape(shape) * t_air
+            op = opacity[r0:r1, c0:c1]
+            np.maximum(op, 1.0 - tr.mean(axis=1).reshape(shape[:2]), out=op)
+        # smoke, on a coarser grid over its box's footprint (it is smooth), upsampled
         for fire in world.fires:
             plume = self._smoke.get(fire.config.fire_id)
             truth_f = fire.truth(world.time_s)
             if plume is None or not truth_f.burning:
                 continue
-            tongues, optics = fire_tongues(fire, world.time_s)
+            _, optics = fire_tongues(fire, world.time_s)
             src = SmokeOptics(
                 base_m=truth_f.centre_m,
                 base_radius_m=0.5 * truth_f.diameter_m,
@@ -437,13 +444,26 @@ class RadianceRenderer:
                 wind_m_s=np.asarray(world.config.wind_m_s, dtype=np.float64),
                 fire_intensity=self._flame_intensity(optics, truth_f),
             )
-            em, tr = plume.trace(pos, flat_dirs, max_range, src, world.time_s)
-            hit = np.flatnonzero(tr < 1.0)
-            if hit.size:
-                flat = out.reshape(-1, 3)
-                flat[hit] = flat[hit] * tr[hit, None] + em[hit]
+            rect = _screen_rect(*plume.box(src), rot, pos, k)
+            if rect is None:
+                continue
+            r0, r1, c0, c1 = rect
+            step = max(1, w // _SMOKE_GRID_PX)
+            rows = np.arange(r0, r1, step)
+            cols = np.arange(c0, c1, step)
+            centre_r = np.minimum(rows + step // 2, r1 - 1)
+            centre_c = np.minimum(cols + step // 2, c1 - 1)
+            d_grid = dirs[np.ix_(centre_r, centre_c)].reshape(-1, 3).astype(np.float64)
+            rng_grid = max_range[np.ix_(centre_r, centre_c)].reshape(-1)
+            em, tr = plume.trace(pos, d_grid, rng_grid, src, world.time_s)
+            gshape = (rows.size, cols.size)
+            size = (c1 - c0, r1 - r0)
+            em_full = cv2.resize(em.reshape(*gshape, 3), size, interpolation=cv2.INTER_LINEAR)
+            tr_full = cv2.resize(tr.reshape(gshape), size, interpolation=cv2.INTER_LINEAR)
+            view = out[r0:r1, c0:c1]
+            view[:] = view * tr_full[..., None] + em_full.reshape(view.shape)
+        opacity = opacity.reshape(-1)
         truth = opacity >= _FLAME_OPACITY_TRUTH
-        truth[idx[burning]] = True
         return RadianceFrame(
             radiance=np.maximum(out, 0.0),
             depth_m=depth,
@@ -497,6 +517,29 @@ class RadianceRenderer:
                     rr = np.hypot(*(xy - truth.centre_m[None, :2]).T)
                     burning |= rr <= 0.5 * truth.diameter_m
         return burning, burnt
+
+
+def _screen_rect(lo, hi, rot, pos, k, pad: int = 2):
+    """Pixel rectangle ``(r0, r1, c0, c1)`` that holds a world box's image, or None if unseen.
+
+    The projections of the box's eight corners, padded; the whole image when a corner lies
+    behind the camera (the box surrounds or touches it).
+    """
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])])  # fmt: skip
+    cam = (corners - pos) @ np.asarray(rot)
+    h, w = k.height_px, k.width_px
+    if np.any(cam[:, 2] <= 0.1):
+        return 0, h, 0, w
+    u = k.fx_px * cam[:, 0] / cam[:, 2] + k.cx_px
+    v = k.fy_px * cam[:, 1] / cam[:, 2] + k.cy_px
+    c0 = max(int(np.floor(u.min())) - pad, 0)
+    c1 = min(int(np.ceil(u.max())) + pad + 1, w)
+    r0 = max(int(np.floor(v.min())) - pad, 0)
+    r1 = min(int(np.ceil(v.max())) + pad + 1, h)
+    if c0 >= c1 or r0 >= r1:
+        return None
+    return r0, r1, c0, c1
 
 
 def _sample(image: np.ndarray, fx: np.ndarray, fy: np.ndarray) -> np.ndarray:

@@ -195,28 +195,38 @@ class SmokePlume:
         frac = (np.arange(k) + 0.5) / k
         t = t0[hit, None] + (t1[hit] - t0[hit])[:, None] * frac[None, :]
         pts = o + d[hit, None, :] * t[..., None]  # (m, k, 3)
-        sigma = self.extinction(pts, time_s, src)  # (m, k)
-        # sun: phase function and the plume's own shade along the local radius
+        # only within 3 radii of the axis is there smoke (e^-9 beyond): light those samples
         z = np.maximum(pts[..., 2] - src.base_m[2] - src.flame_height_m, 0.0)
+        _, off = plume_path(z, src.heat_release_kw, src.wind_m_s)
         b = src.base_radius_m + _SPREAD_RATE * z
-        to_sun = np.exp(-sigma * b)
-        cos_sun = (d[hit] @ self._sun)[:, None]  # light runs along -sun, to the camera along -d
-        # the unit white reads E / pi = 1 under the sun: the sun's irradiance is pi units
-        sun = (math.pi * _hg(cos_sun) * to_sun)[..., None] * np.ones(3, np.float32)
-        # sky above (its level reading S is its mean radiance) and the ground below, each
-        # over a hemisphere, scattered isotropically on average: half of each
-        sky = 0.5 * (self._sky + _GROUND_ALBEDO * (self._sun[2] + self._sky))[None, None, :]
-        # the fire below: inverse square from the flames' centre, through the plume's core
-        src_pt = src.base_m + np.array([0.0, 0.0, 0.5 * src.flame_height_m])
-        rel = pts - src_pt
-        r2 = np.maximum((rel**2).sum(axis=-1), 0.25)
-        r = np.sqrt(r2)
-        cos_fire = ((rel / r[..., None]) * -d[hit, None, :]).sum(axis=-1)
-        tau_r = np.exp(-sigma * np.minimum(r, b))
-        fire = (src.fire_intensity[None, None, :] / (math.pi * r2)[..., None]) * (
-            _hg(cos_fire) * tau_r * math.pi
-        )[..., None]
-        source = _SINGLE_SCATTERING_ALBEDO * (sun + sky + fire)
+        near_axis = ((pts[..., :2] - src.base_m[:2] - off) ** 2).sum(axis=-1) < 9.0 * b**2
+        sel = np.nonzero(near_axis)
+        sigma = np.zeros(pts.shape[:-1])
+        source = np.zeros((*pts.shape[:-1], 3))
+        if sel[0].size:
+            p_s = pts[sel]
+            d_s = d[hit][sel[0]]
+            sig = self.extinction(p_s, time_s, src)
+            b_s = b[sel]
+            sigma[sel] = sig
+            # the sun: phase function and the plume's own shade along the local radius; the
+            # unit white reads E / pi = 1 under the sun, so the sun's irradiance is pi units
+            cos_sun = d_s @ self._sun  # light runs along -sun, to the camera along -d
+            sun = math.pi * _hg(cos_sun) * np.exp(-sig * b_s)
+            # sky above (its level reading S is its mean radiance) and the ground below, each
+            # over a hemisphere, scattered isotropically on average: half of each
+            amb = 0.5 * (self._sky + _GROUND_ALBEDO * (self._sun[2] + self._sky))
+            # the fire below: inverse square from the flames' centre, through the plume's core
+            src_pt = src.base_m + np.array([0.0, 0.0, 0.5 * src.flame_height_m])
+            rel = p_s - src_pt
+            r2 = np.maximum((rel**2).sum(axis=-1), 0.25)
+            r = np.sqrt(r2)
+            cos_fire = -(rel * d_s).sum(axis=-1) / r
+            fire = (
+                src.fire_intensity[None, :]
+                * (_hg(cos_fire) * np.exp(-sig * np.minimum(r, b_s)) / r2)[:, None]
+            )
+            source[sel] = _SINGLE_SCATTERING_ALBEDO * (sun[:, None] + amb[None, :] + fire)
         step = sigma * ds[:, None]
         tau = np.exp(-np.cumsum(step, axis=1))
         before = np.concatenate([np.ones_like(tau[:, :1]), tau[:, :-1]], axis=1)

@@ -112,6 +112,8 @@ def test_bench_sensors_reports_each_chain(tmp_path, gl_backend):
         "uv_ms",
         "segment_visual_ms",
         "segment_ir_ms",
+        "visual_total_ms_320x240",
+        "visual_total_ms_640x480",
     ):
         assert data[key] > 0
     assert 1900 <= data["uv_rays"] <= 2000  # the stratified grid nearest to 2 000 rays

@@ -159,3 +159,29 @@ def test_line_spacing_may_not_exceed_the_uv_swath():
     ):
         with_overrides(s, {"mission.spacing_m": 22})
     assert with_overrides(s, {"mission.spacing_m": 21.8}).mission.spacing_m == 21.8
+
+
+def test_visual_rendering_and_atmosphere_are_validated(tmp_path):
+    import yaml
+
+    from scenarios.runner import find_scenario
+    from scenarios.spec import ScenarioError, load_scenario
+
+    data = yaml.safe_load(find_scenario("visual_clutter").read_text())
+    data["fleet"][1]["sensors"]["visual"]["rendering"] = "physical"
+    data["world"]["atmosphere"] = {"turbidity": 4.0, "visibility_m": 8000.0}
+    good = tmp_path / "good.yaml"
+    good.write_text(yaml.safe_dump(data))
+    s = load_scenario(good)
+    assert s.vehicle("confirmer").sensors.visual.rendering == "physical"
+    assert s.world.atmosphere.visibility_m == 8000.0
+    data["fleet"][1]["sensors"]["visual"]["rendering"] = "raytraced"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError, match="rendering"):
+        load_scenario(bad)
+    data["fleet"][1]["sensors"]["visual"]["rendering"] = "physical"
+    data["world"]["atmosphere"] = {"visibility_m": -1.0}
+    bad.write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError, match="visibility_m"):
+        load_scenario(bad)

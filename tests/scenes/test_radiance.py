@@ -174,7 +174,7 @@ def test_flames_are_orange_and_are_the_truth(gl_backend):
     for f in frames:
         flame = f.flame_opacity > 0.5
         assert flame.sum() > 50
-        assert np.array_equal(flame | (f.fire_truth & ~flame), f.fire_truth)
+        assert np.array_equal(flame, f.fire_truth)
         rgb = f.radiance[flame].mean(axis=0)
         ground = f.radiance[(f.geom_id >= 0) & ~f.fire_truth].mean(axis=0)
         assert rgb[0] / rgb[1] > 2.0 > 1.2 > ground[0] / ground[1]
