@@ -37,7 +37,8 @@ the flames, so that is what the truth marks).
 
 Stated simplifications: no shadows cast on objects by other objects (their own shading is
 ``n . s``); the isotropic sky; the ground-reflected term uses one mean albedo; Lambertian
-surfaces (water glint and smoke come next).
+surfaces except water, which also mirrors the sky (Fresnel) and glints in the sun (Cox and
+Munk's wind-roughened slopes).
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ import numpy as np
 
 from scenes.cameras import world_rays
 from scenes.flame_field import FlameOptics, FlameTongue, FlameVolume
-from scenes.landcover import TEXTURE_EXPOSURE
+from scenes.landcover import TEXTURE_EXPOSURE, LandCoverClass
 from scenes.sky import SkyModel
 from scenes.smoke import SmokeOptics, SmokePlume
 from scenes.spectral import BlackbodyColourTable, SpectralResponse, effective_wavelengths_nm
@@ -402,6 +403,12 @@ class RadianceRenderer:
             + np.float32(_GROUND_ALBEDO) * (s[2] + sky_l) * (0.5 * (1.0 - nz))[:, None]
         )
         rad = (albedo @ self._inv_colour).clip(0.0, None) * light + emit
+        if terrain.any():
+            t_idx = np.flatnonzero(terrain)
+            water = world.land_cover.class_at(p[terrain, :2]) == LandCoverClass.WATER
+            if water.any():
+                w_idx = t_idx[water]
+                rad[w_idx] += self._water_reflection(d_s[w_idx], vis[w_idx])
         tau = np.exp(-_KOSCHMIEDER * dist / self.atmosphere.visibility_m).astype(np.float32)
         air = self._sky_lookup(d_s, horizon=True)
         rad = rad * tau[:, None] + air * (1.0 - tau[:, None])
@@ -472,6 +479,32 @@ class RadianceRenderer:
             fire_truth=truth.reshape(h, w),
         )
 
+    def _water_reflection(self, view: np.ndarray, vis: np.ndarray) -> np.ndarray:
+        """(N, 3) radiance water reflects towards the camera along rays ``view`` (unit, N x 3).
+
+        The sky in the mirror direction times Fresnel's reflectance at the view angle, plus
+        the sun's glint off wind-roughened water: Cox and Munk's (J. Opt. Soc. Am. 44, 1954)
+        isotropic slope distribution of variance ``0.003 + 0.00512 U`` (``U`` the wind,
+        m/s), giving ``L = E rho_F(omega) p(beta) / (4 cos theta_v cos^4 beta)`` with ``E =
+        pi`` (the sun's irradiance in the unit), ``beta`` the tilt of the facet that mirrors
+        the sun into the camera, ``omega`` the incidence on it, and the sun's visibility.
+        """
+        v = -view.astype(np.float64)  # towards the camera
+        cos_v = np.clip(v[:, 2], 1e-3, 1.0)
+        mirror = np.stack([-v[:, 0], -v[:, 1], v[:, 2]], axis=1)
+        sky = self._sky_lookup(mirror) * _fresnel(cos_v)[:, None]
+        s = self._sun
+        h = v + s[None, :]
+        h /= np.linalg.norm(h, axis=1, keepdims=True)
+        cos_b = np.clip(h[:, 2], 1e-3, 1.0)
+        tan2 = (1.0 - cos_b**2) / cos_b**2
+        wind = float(np.hypot(*self.world.config.wind_m_s))
+        var = 0.003 + 0.00512 * wind
+        pdf = np.exp(-tan2 / var) / (math.pi * var)
+        cos_w = np.clip(h @ s, 0.0, 1.0)
+        glint = math.pi * _fresnel(cos_w) * pdf / (4.0 * cos_v * cos_b**4) * vis
+        return (sky + glint[:, None]).astype(np.float32)
+
     def _flame_intensity(self, optics: FlameOptics, truth) -> np.ndarray:
         """(3,) the flames' radiant intensity sideways, raw unit x m^2 (the smoke's fire light).
 
@@ -517,6 +550,16 @@ class RadianceRenderer:
                     rr = np.hypot(*(xy - truth.centre_m[None, :2]).T)
                     burning |= rr <= 0.5 * truth.diameter_m
         return burning, burnt
+
+
+def _fresnel(cos_i: np.ndarray, n: float = 1.34) -> np.ndarray:
+    """Fresnel reflectance of unpolarised light from air into water (index 1.34)."""
+    c = np.clip(np.asarray(cos_i, dtype=np.float64), 1e-6, 1.0)
+    sin_t2 = (1.0 - c * c) / (n * n)
+    ct = np.sqrt(np.maximum(1.0 - sin_t2, 0.0))
+    rs = ((c - n * ct) / (c + n * ct)) ** 2
+    rp = ((ct - n * c) / (ct + n * c)) ** 2
+    return 0.5 * (rs + rp)
 
 
 def _screen_rect(lo, hi, rot, pos, k, pad: int = 2):

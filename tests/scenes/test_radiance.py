@@ -190,3 +190,31 @@ def test_same_seed_same_image(gl_backend):
         with SceneRenderer(world.model, *_PX) as r:
             out.append(rr.render(r, "heliv", "visual").radiance)
     np.testing.assert_array_equal(out[0], out[1])
+
+
+def test_water_reflects_the_fresnel_share_of_the_sun(flat):
+    # The sun's glint off Cox-Munk water, integrated over every view direction, returns the
+    # Fresnel share of the sunlight falling on the level surface (pi sin h in the unit): the
+    # glint model conserves energy (within 10 %: facets meet the sun at a spread of angles).
+    from scenes.radiance import _fresnel
+
+    assert _fresnel(1.0) == pytest.approx(((1.34 - 1) / (1.34 + 1)) ** 2)
+    assert _fresnel(1e-6) == pytest.approx(1.0, abs=1e-3)
+    rr = RadianceRenderer(flat, NIKON_D5100, rng=np.random.default_rng(0))
+    rr._sky_table[:] = 0.0  # the glint alone
+    n = 300
+    th = (np.arange(n) + 0.5) * (0.5 * math.pi / n)
+    ph = (np.arange(4 * n) + 0.5) * (2 * math.pi / (4 * n))
+    tt, pp = np.meshgrid(th, ph, indexing="ij")
+    v = np.stack([np.sin(tt) * np.cos(pp), np.sin(tt) * np.sin(pp), np.cos(tt)], -1)
+    dw = np.sin(tt) * (0.5 * math.pi / n) * (2 * math.pi / (4 * n))
+    glint = rr._water_reflection(-v.reshape(-1, 3), np.ones(v.size // 3))[:, 0]
+    exitance = float((glint * v.reshape(-1, 3)[:, 2] * dw.reshape(-1)).sum())
+    h = math.radians(40.0)
+    assert exitance / (math.pi * math.sin(h)) == pytest.approx(_fresnel(math.sin(h)), rel=0.1)
+    # and its peak lies in the sun's vertical plane, about where the level mirror sends the
+    # sun (a little lower: the 1 / cos(theta_v) of the radiance and Fresnel's rise favour
+    # grazing views; measured elevation 35 degrees for a sun at 40)
+    best = v.reshape(-1, 3)[np.argmax(glint)]
+    assert abs(best[0]) < 0.02 and best[1] > 0.7
+    assert math.degrees(math.asin(best[2])) == pytest.approx(40.0, abs=7.0)
