@@ -563,6 +563,8 @@ class _Mission:
         for r in self.renderers.values():
             r.close()
         self.renderers = {}
+        if self.radiance is not None:
+            self.radiance.close()
 
     def _where(self) -> str:
         return self.s.source or self.s.name

@@ -377,22 +377,16 @@ class FlameVolume:
         radii = np.array([tg.radius_m for tg in tongues])
         lean = np.asarray(tongues[0].lean, dtype=np.float64)
         height = tongues[0].height_m
-        # nearest tongue axis (in units of its radius), from a raster over the footprint in
-        # lean-corrected coordinates (the bases' heights differ little within one fire)
-        z_ref = float(bases[:, 2].mean())
-        xy = pts[..., :2] - (pts[..., 2:3] - z_ref) * lean
-        cell = max(float(radii.min()) / 4.0, 1e-3)
-        foot_lo = bases[:, :2].min(axis=0) - radii.max()
-        nxy = np.ceil((bases[:, :2].max(axis=0) + radii.max() - foot_lo) / cell).astype(int) + 1
-        cx = foot_lo[0] + (np.arange(nxy[0]) + 0.5) * cell
-        cy = foot_lo[1] + (np.arange(nxy[1]) + 0.5) * cell
-        d2 = (cx[None, :, None] - bases[None, None, :, 0]) ** 2 + (
-            cy[:, None, None] - bases[None, None, :, 1]
-        ) ** 2
-        nearest = np.argmin(d2 / (radii**2)[None, None, :], axis=-1)  # (ny, nx)
-        ci = np.clip(((xy[..., 0] - foot_lo[0]) / cell).astype(np.intp), 0, nxy[0] - 1)
-        ri = np.clip(((xy[..., 1] - foot_lo[1]) / cell).astype(np.intp), 0, nxy[1] - 1)
-        which = nearest[ri, ci]
+        # nearest tongue axis, horizontally, in units of its radius, at each sample's height
+        # above that tongue's base (exact: the shader of scenes.radiance_gl does the same)
+        which = np.zeros(pts.shape[:-1], np.intp)
+        best = np.full(pts.shape[:-1], np.inf)
+        for j in range(bases.shape[0]):
+            axis = bases[j, :2] + (pts[..., 2:3] - bases[j, 2]) * lean
+            dist = ((pts[..., :2] - axis) ** 2).sum(axis=-1) / radii[j] ** 2
+            closer = dist < best
+            best[closer] = dist[closer]
+            which[closer] = j
         # only samples inside their tongue's envelope need the turbulence
         rel = pts - bases[which]
         zeta = rel[..., 2] / max(height, 1e-6)

@@ -105,7 +105,9 @@ _SKY_TABLE_STEP_DEG = 0.5
 _SHADOW_RES_MIN_M = 0.25
 _SHADOW_MAX_PX = 2048
 _FLAME_OPACITY_TRUTH = 0.5
-_SMOKE_GRID_PX = 160  # the smoke is traced on a grid this many columns across the image
+_SMOKE_GRID_PX = 160  # the numpy path traces the smoke on a grid this many columns across
+_FLAME_SAMPLES = 32  # ray-march steps through a fire's flame box
+_SMOKE_SAMPLES = 32  # and through its plume's box
 _OCCLUDERS = ("vegetation", "building", "road_vehicle", "distractor", "other")
 _SRGB_DECODE = np.where(
     np.arange(256) / 255.0 <= 0.04045,
@@ -172,6 +174,8 @@ class RadianceRenderer:
         response: the camera's spectral response.
         atmosphere: the air.
         rng: seeds the flame volumes.
+        method: ``"gl"`` (the fragment shader of :mod:`scenes.radiance_gl`, the fast path) or
+            ``"numpy"`` (this module's reference implementation).
     """
 
     def __init__(
@@ -181,7 +185,12 @@ class RadianceRenderer:
         atmosphere: AtmosphereConfig | None = None,
         *,
         rng: np.random.Generator,
+        method: str = "gl",
     ) -> None:
+        if method not in ("gl", "numpy"):
+            raise ValueError(f"radiance.method: must be 'gl' or 'numpy', got {method!r}")
+        self.method = method
+        self._shader = None
         self.world = world
         self.response = response
         self.atmosphere = atmosphere or AtmosphereConfig()
@@ -332,13 +341,16 @@ class RadianceRenderer:
         obj = _sample(shade, (xy[:, 0] - sx0) / sres - 0.5, (xy[:, 1] - sy0) / sres - 0.5)
         return n / np.linalg.norm(n, axis=1, keepdims=True), lit * obj
 
-    def render(self, renderer, vehicle: str, camera: str) -> RadianceFrame:
+    def render(
+        self, renderer, vehicle: str, camera: str, *, method: str | None = None
+    ) -> RadianceFrame:
         """The radiance image of ``vehicle``'s ``camera`` now (module docstring).
 
         Args:
             renderer: a :class:`scenes.render.SceneRenderer` of the camera's size.
             vehicle: the vehicle.
             camera: its camera (``"visual"``).
+            method: ``"gl"`` or ``"numpy"``; None: the renderer's own.
         """
         world = self.world
         m = world.model
@@ -355,6 +367,24 @@ class RadianceRenderer:
         finally:
             m.light_ambient[:], m.light_diffuse[:], m.light_specular[:] = saved
         pose = world.sensor_pose_true(vehicle, camera)
+        how = method or self.method
+        if how == "gl":
+            radiance, opacity = self._shade_gl(frame, pose, k)
+        elif how == "numpy":
+            radiance, opacity = self._shade_numpy(frame, pose, k)
+        else:
+            raise ValueError(f"render.method: must be 'gl' or 'numpy', got {how!r}")
+        return RadianceFrame(
+            radiance=radiance,
+            depth_m=frame.depth_m,
+            geom_id=frame.geom_id,
+            flame_opacity=opacity,
+            fire_truth=opacity >= _FLAME_OPACITY_TRUTH,
+        )
+
+    def _shade_numpy(self, frame, pose, k) -> tuple[np.ndarray, np.ndarray]:
+        """The reference: (H, W, 3) radiance and (H, W) flame opacity, in numpy."""
+        world = self.world
         rot, pos = pose.rotation, pose.position_m
         dirs = world_rays(k, rot)  # (H, W, 3)
         depth = frame.depth_m
@@ -438,19 +468,10 @@ class RadianceRenderer:
             np.maximum(op, 1.0 - tr.mean(axis=1).reshape(shape[:2]), out=op)
         # smoke, on a coarser grid over its box's footprint (it is smooth), upsampled
         for fire in world.fires:
-            plume = self._smoke.get(fire.config.fire_id)
-            truth_f = fire.truth(world.time_s)
-            if plume is None or not truth_f.burning:
+            src = self._smoke_source(fire)
+            if src is None:
                 continue
-            _, optics = fire_tongues(fire, world.time_s)
-            src = SmokeOptics(
-                base_m=truth_f.centre_m,
-                base_radius_m=0.5 * truth_f.diameter_m,
-                flame_height_m=truth_f.flame_height_m,
-                heat_release_kw=truth_f.heat_release_kw,
-                wind_m_s=np.asarray(world.config.wind_m_s, dtype=np.float64),
-                fire_intensity=self._flame_intensity(optics, truth_f),
-            )
+            plume = self._smoke[fire.config.fire_id]
             rect = _screen_rect(*plume.box(src), rot, pos, k)
             if rect is None:
                 continue
@@ -469,15 +490,239 @@ class RadianceRenderer:
             tr_full = cv2.resize(tr.reshape(gshape), size, interpolation=cv2.INTER_LINEAR)
             view = out[r0:r1, c0:c1]
             view[:] = view * tr_full[..., None] + em_full.reshape(view.shape)
-        opacity = opacity.reshape(-1)
-        truth = opacity >= _FLAME_OPACITY_TRUTH
-        return RadianceFrame(
-            radiance=np.maximum(out, 0.0),
-            depth_m=depth,
-            geom_id=gid,
-            flame_opacity=opacity.reshape(h, w),
-            fire_truth=truth.reshape(h, w),
+        return np.maximum(out, 0.0), opacity
+
+    def _smoke_source(self, fire) -> SmokeOptics | None:
+        """The fire's plume source now, or None (no smoke, or not burning)."""
+        truth_f = fire.truth(self.world.time_s)
+        if fire.config.fire_id not in self._smoke or not truth_f.burning:
+            return None
+        _, optics = fire_tongues(fire, self.world.time_s)
+        return SmokeOptics(
+            base_m=truth_f.centre_m,
+            base_radius_m=0.5 * truth_f.diameter_m,
+            flame_height_m=truth_f.flame_height_m,
+            heat_release_kw=truth_f.heat_release_kw,
+            wind_m_s=np.asarray(self.world.config.wind_m_s, dtype=np.float64),
+            fire_intensity=self._flame_intensity(optics, truth_f),
         )
+
+    def _shade_gl(self, frame, pose, k) -> tuple[np.ndarray, np.ndarray]:
+        """The fast path: the same pass as a fragment shader (:mod:`scenes.radiance_gl`)."""
+        from scenes.radiance_gl import MAX_FIRES, MAX_TONGUES, GLRadianceShader
+
+        world = self.world
+        if len(world.fires) > MAX_FIRES:
+            raise ValueError(
+                f"radiance: the shader takes at most {MAX_FIRES} fires, the world has "
+                f"{len(world.fires)} (use method='numpy')"
+            )
+        h, w = frame.depth_m.shape
+        sh = self._shader
+        if sh is None or (sh.width, sh.height) != (w, h):
+            if sh is not None:
+                sh.close()
+            sh = self._shader = GLRadianceShader(w, h)
+        sh.begin()
+        # once per world
+        m = world.model
+        geom = np.zeros((1, m.ngeom, 4), np.float32)
+        geom[0, :, :3] = self._albedo_lut
+        geom[0, :, 3] = self._category
+        sh.texture("geom", "t_geom", geom, static=True)
+        ter = np.concatenate([self._normals, self._shadow[..., None]], axis=-1).astype(np.float32)
+        sh.texture("terrain", "t_terrain", ter, static=True)
+        x0s, y0s, sres, shade = self._shadow_geo
+        sh.texture("shade", "t_shade", shade.astype(np.float32), static=True)
+        cover = world.land_cover
+        sh.texture("cover", "t_cover", np.asarray(cover.classes, np.uint8), static=True)
+        sh.texture("sky", "t_sky", self._sky_table, static=True)
+        sh.texture("bb", "t_bb", self._table.values.astype(np.float32), "1d", static=True)
+        fires = list(world.fires)
+        n_f = len(fires)
+        t_now = world.time_s
+        if "turb" not in sh._static:
+            sh.texture("turb", "t_turb", self._stacked_turbulence("flame"), "3d", static=True)
+            sh.texture("sturb", "t_smoke_turb", self._stacked_turbulence("smoke"), "3d",
+                       static=True)  # fmt: skip
+        else:
+            sh.texture("turb", "t_turb", None, "3d", static=True)
+            sh.texture("sturb", "t_smoke_turb", None, "3d", static=True)
+        n_tongues = [0] * MAX_FIRES
+        smoke_on = [0] * MAX_FIRES
+        tongue = np.zeros((MAX_FIRES * MAX_TONGUES, 4), np.float32)
+        flame_a = np.zeros((MAX_FIRES, 4), np.float32)
+        flame_b = np.zeros((MAX_FIRES, 4), np.float32)
+        flame_kappa = np.zeros((MAX_FIRES, 3), np.float32)
+        flame_lo = np.zeros((MAX_FIRES, 3), np.float32)
+        flame_hi = np.zeros((MAX_FIRES, 3), np.float32)
+        puff_geo = np.zeros((MAX_FIRES, 4), np.float32)
+        burn_disk = np.zeros((MAX_FIRES, 4), np.float32)
+        smoke_a = np.zeros((MAX_FIRES, 4), np.float32)
+        smoke_b = np.zeros((MAX_FIRES, 4), np.float32)
+        smoke_fire = np.zeros((MAX_FIRES, 3), np.float32)
+        smoke_lo = np.zeros((MAX_FIRES, 3), np.float32)
+        smoke_hi = np.zeros((MAX_FIRES, 3), np.float32)
+        puff_rows: list[np.ndarray] = []
+        n_disks = 0
+        pos = pose.position_m
+        burn, burn_geo = self._burn_raster(t_now)
+        for f, fire in enumerate(fires):
+            vol = self._flames[fire.config.fire_id]
+            plume = self._smoke.get(fire.config.fire_id)
+            if not (hasattr(fire.spread, "burning") and hasattr(fire.spread, "origin_m")):
+                tr = fire.truth(t_now)
+                burn_disk[n_disks] = (*tr.centre_m[:2], 0.5 * tr.diameter_m, float(tr.burning))
+                n_disks += 1
+            row = np.zeros(2, np.float32)
+            tongues, optics = fire_tongues(fire, t_now)
+            if tongues:
+                if len(tongues) > MAX_TONGUES:
+                    raise ValueError(
+                        f"radiance: fire {fire.config.fire_id!r} has {len(tongues)} tongues, "
+                        f"the shader takes {MAX_TONGUES} (use method='numpy')"
+                    )
+                n_tongues[f] = len(tongues)
+                for j, tg in enumerate(tongues):
+                    tongue[f * MAX_TONGUES + j] = (*tg.base_m, tg.radius_m)
+                u_c, lam_z, d = vol._scales(optics)
+                height = tongues[0].height_m
+                flame_a[f] = (height, *tongues[0].lean, optics.base_temperature_k)
+                d_fire = float(np.linalg.norm(tongues[0].base_m - pos))
+                t_air = math.exp(-_KOSCHMIEDER * d_fire / self.atmosphere.visibility_m)
+                flame_b[f] = (u_c, lam_z, d, t_air)
+                flame_kappa[f] = optics.absorption_per_m * 600.0 / self._lambda
+                flame_lo[f], flame_hi[f] = vol.bounds(tongues)
+                # the puffing latent series over every shed time the volume can ask for
+                proc = vol._puff(d)
+                dt = proc.dt_s
+                lo_t = 60.0 + t_now - (1.0 + 3.5 * 0.35) * height / u_c - 1.0
+                hi_t = 60.0 + 30.0 + t_now + 1.0
+                first = max(math.floor(max(lo_t, 0.0) / dt), 0)
+                n = math.ceil(hi_t / dt) - first + 2
+                row = proc.values((first + np.arange(n)) * dt, output="latent").astype(np.float32)
+                puff_geo[f, :3] = (first * dt, dt, n)
+            puff_rows.append(row)
+            src = self._smoke_source(fire) if plume is not None else None
+            if src is not None:
+                smoke_on[f] = 1
+                smoke_a[f] = (*src.base_m, src.base_radius_m)
+                smoke_b[f] = (src.flame_height_m, src.heat_release_kw, *src.wind_m_s[:2])
+                smoke_fire[f] = src.fire_intensity
+                smoke_lo[f], smoke_hi[f] = plume.box(src)
+        width = max([r.size for r in puff_rows] + [2])
+        puff = np.zeros((max(n_f, 1), width), np.float32)
+        for f, r in enumerate(puff_rows):
+            puff[f, : r.size] = r
+        sh.texture("puff", "t_puff", puff)
+        sh.texture("burn", "t_burn", burn)
+        # per frame
+        sh.texture("albedo", "t_albedo", frame.rgb, "unorm")
+        depth = np.where(np.isfinite(frame.depth_m), frame.depth_m, 1e30).astype(np.float32)
+        sh.texture("depth", "t_depth", depth, "nearest")
+        sh.texture("gid", "t_gid", frame.geom_id.astype(np.int32))
+        ter_geo = (*world.terrain.origin_m, world.terrain.resolution_m, 0.0)
+        sh.set_uniforms(
+            {
+                "W": w,
+                "H": h,
+                "R": np.asarray(pose.rotation, dtype=np.float32),
+                "C": np.asarray(pos, dtype=np.float32),
+                "K": (k.fx_px, k.fy_px, k.cx_px, k.cy_px),
+                "terrain_code": self._terrain_code,
+                "tex_exposure": float(TEXTURE_EXPOSURE),
+                "inv_ccm": np.linalg.inv(self.response.colour_matrix).astype(np.float32),
+                "ter_geo": ter_geo,
+                "shade_geo": (x0s, y0s, sres, 0.0),
+                "cover_geo": (*cover.origin_m, cover.resolution_m, 0.0),
+                "water_code": int(LandCoverClass.WATER),
+                "sky_step": _SKY_TABLE_STEP_DEG,
+                "sun": self._sun.astype(np.float32),
+                "sky_level": self._sky_level,
+                "ground_albedo": _GROUND_ALBEDO,
+                "beta": _KOSCHMIEDER / self.atmosphere.visibility_m,
+                "char_albedo": CHAR_ALBEDO,
+                "ember": self._ember,
+                "glint_var": 0.003 + 0.00512 * float(np.hypot(*world.config.wind_m_s)),
+                "n_fires": n_f,
+                "time_s": float(t_now),
+                "turb_shape": None,
+                "n_disks": n_disks,
+                "tongue": tongue,
+                "flame_a": flame_a,
+                "flame_b": flame_b,
+                "flame_kappa": flame_kappa,
+                "flame_lo": flame_lo,
+                "flame_hi": flame_hi,
+                "puff_geo": puff_geo,
+                "bb_geo": (self._table.t_min_k, 1.0),
+                "flame_samples": _FLAME_SAMPLES,
+                "burn_geo": burn_geo,
+                "burn_disk": burn_disk,
+                "smoke_a": smoke_a,
+                "smoke_b": smoke_b,
+                "smoke_fire": smoke_fire,
+                "smoke_lo": smoke_lo,
+                "smoke_hi": smoke_hi,
+                "smoke_samples": _SMOKE_SAMPLES,
+            }
+        )
+        sh.set_ivec3("turb_shape", self._turb_shape())
+        sh.set_int_array("n_tongues", n_tongues)
+        sh.set_int_array("smoke_on", smoke_on)
+        return sh.draw()
+
+    def _turb_shape(self) -> tuple[int, int, int]:
+        vol = next(iter(self._flames.values()), None)
+        return vol._turbulence.shape if vol is not None else (2, 2, 2)
+
+    def _stacked_turbulence(self, kind: str) -> np.ndarray:
+        """Every fire's turbulence lattice, each with its first z plane repeated, along z."""
+        nx, ny, nz = self._turb_shape()
+        blocks = []
+        for fire in self.world.fires:
+            owner = (self._flames if kind == "flame" else self._smoke).get(fire.config.fire_id)
+            if owner is None:
+                blocks.append(np.zeros((nx, ny, nz + 1, 2), np.float32))
+                continue
+            g = owner._turbulence._grid
+            blocks.append(np.concatenate([g, g[:, :, :1]], axis=2))
+        if not blocks:
+            return np.zeros((2, 2, 2, 2), np.float32)
+        return np.concatenate(blocks, axis=2).astype(np.float32)
+
+    def _burn_raster(self, time_s: float) -> tuple[np.ndarray, tuple[float, ...]]:
+        """Every lattice fire's burning (bit 0) and burnt (bit 1) cells on one world raster."""
+        lattice = [
+            f.spread
+            for f in self.world.fires
+            if hasattr(f.spread, "burning") and hasattr(f.spread, "origin_m")
+        ]
+        if not lattice:
+            return np.zeros((1, 1), np.uint8), (0.0, 0.0, 1.0, 0.0)
+        ter = self.world.terrain
+        res = lattice[0].resolution_m
+        x0, y0 = ter.origin_m
+        ny = math.ceil(ter.shape[0] * ter.resolution_m / res)
+        nx = math.ceil(ter.shape[1] * ter.resolution_m / res)
+        out = np.zeros((ny, nx), np.uint8)
+        for sp in lattice:
+            off = ((sp.origin_m[0] - x0) / res, (sp.origin_m[1] - y0) / res)
+            c0, r0 = round(off[0]), round(off[1])
+            if sp.resolution_m != res or abs(off[0] - c0) > 1e-6 or abs(off[1] - r0) > 1e-6:
+                raise ValueError(
+                    "radiance: the fires' lattices do not share one grid; use method='numpy'"
+                )
+            state = sp.burning(time_s).astype(np.uint8) | (sp.burnt(time_s).astype(np.uint8) << 1)
+            h, w = state.shape
+            out[r0 : r0 + h, c0 : c0 + w] |= state[: ny - r0, : nx - c0]
+        return out, (x0, y0, res, 1.0)
+
+    def close(self) -> None:
+        """Free the shader's GL context (if one was opened)."""
+        if self._shader is not None:
+            self._shader.close()
+            self._shader = None
 
     def _water_reflection(self, view: np.ndarray, vis: np.ndarray) -> np.ndarray:
         """(N, 3) radiance water reflects towards the camera along rays ``view`` (unit, N x 3).

@@ -27,11 +27,11 @@ _PX = (160, 120)
 SUN = SunConfig(azimuth_deg=180.0, elevation_deg=40.0)  # from the south
 
 
-def _world(elevation=None, fires=(), distractors=(), **kw):
+def _world(elevation=None, fires=(), distractors=(), land_cover=None, **kw):
     n = 101
     z = np.zeros((n, n)) if elevation is None else elevation
     ter = Terrain(z, 2.0)
-    cover = LandCover(np.full((n, n), LandCoverClass.GRASS, np.uint8), 2.0)
+    cover = land_cover or LandCover(np.full((n, n), LandCoverClass.GRASS, np.uint8), 2.0)
     payload = PayloadConfig(visual=CameraIntrinsics.from_hfov(60.0, *_PX))
     cfg = WorldConfig(
         terrain=ter,
@@ -78,7 +78,11 @@ def test_level_ground_in_sun_and_in_shade(flat):
     # reading on a level white), so pixel by pixel the ratio is S / (sin h + S). Rendered once
     # as baked and once with the sun's visibility zeroed everywhere; clear air (no haze).
     rr = RadianceRenderer(
-        flat, NIKON_D5100, AtmosphereConfig(visibility_m=1e12), rng=np.random.default_rng(0)
+        flat,
+        NIKON_D5100,
+        AtmosphereConfig(visibility_m=1e12),
+        rng=np.random.default_rng(0),
+        method="numpy",  # edits the baked raster between frames (the shader caches it)
     )
     _look(flat, (100.0, 100.0, 0.0), (100.0, 100.0, 60.0))
     with SceneRenderer(flat.model, *_PX) as r:
