@@ -564,6 +564,8 @@ class RadianceRenderer:
         smoke_lo = np.zeros((MAX_FIRES, 3), np.float32)
         smoke_hi = np.zeros((MAX_FIRES, 3), np.float32)
         puff_rows: list[np.ndarray] = []
+        flame_rect = np.zeros((MAX_FIRES, 4), np.int32)
+        smoke_rect = np.zeros((MAX_FIRES, 4), np.int32)
         n_disks = 0
         pos = pose.position_m
         burn, burn_geo = self._burn_raster(t_now)
@@ -593,6 +595,9 @@ class RadianceRenderer:
                 flame_b[f] = (u_c, lam_z, d, t_air)
                 flame_kappa[f] = optics.absorption_per_m * 600.0 / self._lambda
                 flame_lo[f], flame_hi[f] = vol.bounds(tongues)
+                rect = _screen_rect(flame_lo[f], flame_hi[f], pose.rotation, pos, k)
+                if rect is not None:  # (c0, r0, c1, r1); none: the zero rectangle
+                    flame_rect[f] = (rect[2], rect[0], rect[3], rect[1])
                 # the puffing latent series over every shed time the volume can ask for
                 proc = vol._puff(d)
                 dt = proc.dt_s
@@ -610,6 +615,9 @@ class RadianceRenderer:
                 smoke_b[f] = (src.flame_height_m, src.heat_release_kw, *src.wind_m_s[:2])
                 smoke_fire[f] = src.fire_intensity
                 smoke_lo[f], smoke_hi[f] = plume.box(src)
+                rect = _screen_rect(smoke_lo[f], smoke_hi[f], pose.rotation, pos, k)
+                if rect is not None:
+                    smoke_rect[f] = (rect[2], rect[0], rect[3], rect[1])
         width = max([r.size for r in puff_rows] + [2])
         puff = np.zeros((max(n_f, 1), width), np.float32)
         for f, r in enumerate(puff_rows):
@@ -668,6 +676,8 @@ class RadianceRenderer:
             }
         )
         sh.set_ivec3("turb_shape", self._turb_shape())
+        sh.set_ivec4_array("flame_rect", flame_rect)
+        sh.set_ivec4_array("smoke_rect", smoke_rect)
         sh.set_int_array("n_tongues", n_tongues)
         sh.set_int_array("smoke_on", smoke_on)
         return sh.draw()

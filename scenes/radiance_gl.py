@@ -99,6 +99,7 @@ uniform vec3 flame_kappa[16];
 uniform vec3 flame_lo[16];
 uniform vec3 flame_hi[16];
 uniform int flame_samples;
+uniform ivec4 flame_rect[16];  // image rectangle (c0, r0, c1, r1) that holds fire f's box
 
 uniform int smoke_on[16];
 uniform vec4 smoke_a[16];
@@ -107,6 +108,7 @@ uniform vec3 smoke_fire[16];
 uniform vec3 smoke_lo[16];
 uniform vec3 smoke_hi[16];
 uniform int smoke_samples;
+uniform ivec4 smoke_rect[16];
 
 const float PI = 3.14159265358979;
 const float INTERMITTENCY_WIDTH = 0.35;
@@ -387,11 +389,16 @@ void main() {
         far_limit = dist;
     }
     float opacity = 0.0;
+    ivec2 px = ivec2(x, y);
     for (int f = 0; f < n_fires; ++f) {
-        if (n_tongues[f] > 0) flames(f, C, d, far_limit, col, opacity);
+        ivec4 rc = flame_rect[f];
+        if (n_tongues[f] > 0 && all(greaterThanEqual(px, rc.xy)) && all(lessThan(px, rc.zw)))
+            flames(f, C, d, far_limit, col, opacity);
     }
     for (int f = 0; f < n_fires; ++f) {
-        if (smoke_on[f] != 0) smoke(f, C, d, far_limit, col);
+        ivec4 rc = smoke_rect[f];
+        if (smoke_on[f] != 0 && all(greaterThanEqual(px, rc.xy)) && all(lessThan(px, rc.zw)))
+            smoke(f, C, d, far_limit, col);
     }
     o_rad = vec4(max(col, vec3(0.0)), opacity);
 }
@@ -559,6 +566,13 @@ class GLRadianceShader:
         loc = self._loc(name)
         if loc >= 0:
             _gl().glUniform3i(loc, *(int(v) for v in values))
+
+    def set_ivec4_array(self, name: str, values) -> None:
+        """Set an ``ivec4[]`` uniform from an (N, 4) array."""
+        a = np.ascontiguousarray(values, dtype=np.int32)
+        loc = self._loc(name)
+        if loc >= 0:
+            _gl().glUniform4iv(loc, a.shape[0], a.ravel())
 
     def set_int_array(self, name: str, values) -> None:
         """Set an ``int[]`` uniform."""
