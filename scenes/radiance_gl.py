@@ -320,19 +320,22 @@ void main() {
             vec3 c = texelFetch(t_albedo, ivec2(x, y), 0).rgb;
             albedo = vec3(srgb_decode(c.r), srgb_decode(c.g), srgb_decode(c.b)) / tex_exposure;
         }
-        // screen-space normal (one-sided at the image's edges; facing the camera if a
-        // neighbour is sky)
-        vec3 pa, pb, pc, pd;
-        int xl = x > 0 ? x - 1 : x;
-        int xr = x < W - 1 ? x + 1 : x;
-        int yu = y > 0 ? y - 1 : y;
-        int yd = y < H - 1 ? y + 1 : y;
-        bool ok = surface_point(xr, y, pa) && surface_point(xl, y, pb)
-               && surface_point(x, yd, pc) && surface_point(x, yu, pd);
-        vec3 n = cross(pa - pb, pc - pd);
-        if (!ok || length(n) < 1e-12) n = C - p;
-        n = normalize(n);
-        if (dot(n, C - p) < 0.0) n = -n;
+        vec3 n;
+        if (!terrain) {
+            // screen-space normal (one-sided at the image's edges; facing the camera if a
+            // neighbour is sky); terrain takes the DEM's below
+            vec3 pa, pb, pc, pd;
+            int xl = x > 0 ? x - 1 : x;
+            int xr = x < W - 1 ? x + 1 : x;
+            int yu = y > 0 ? y - 1 : y;
+            int yd = y < H - 1 ? y + 1 : y;
+            bool ok = surface_point(xr, y, pa) && surface_point(xl, y, pb)
+                   && surface_point(x, yd, pc) && surface_point(x, yu, pd);
+            n = cross(pa - pb, pc - pd);
+            if (!ok || length(n) < 1e-12) n = C - p;
+            n = normalize(n);
+            if (dot(n, C - p) < 0.0) n = -n;
+        }
         float vis = 1.0;
         vec3 emit = vec3(0.0);
         if (terrain) {
