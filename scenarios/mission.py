@@ -729,7 +729,10 @@ class _Mission:
                 k = self.ir_cam.intrinsics
             else:
                 if physical:
-                    raw = display = self.vis_cam.capture_radiance(frame.radiance).image
+                    raw = display = self.vis_cam.capture_radiance(
+                        frame.radiance,
+                        angular_rate_rad_s=world.camera_angular_velocity(conf.name, cam),
+                    ).image
                     truth = frame.fire_truth
                 else:
                     raw = display = self.vis_cam.capture(frame.rgb)

@@ -756,6 +756,19 @@ class World:
             rot, pos = camera_pose_cv(self.data, self.camera_id(vehicle, sensor))
         return SensorPose(rot, pos, np.zeros((6, 6)), self.time_s)
 
+    def camera_angular_velocity(self, vehicle: str, camera: str) -> np.ndarray:
+        """(3,) true angular velocity of a camera now, rad/s, in its own OpenCV axes.
+
+        The rotational part of MuJoCo's ``cvel`` of the body that carries the camera (the
+        gimbal's tilt stage: airframe and servo motion together), world axes, turned into
+        the camera's (x right, y down, z along the optical axis). Motion blur reads it.
+        """
+        cam = self.camera_id(vehicle, camera)
+        body = int(self.model.cam_bodyid[cam])
+        omega_world = np.asarray(self.data.cvel[body][:3], dtype=np.float64)
+        rot, _ = camera_pose_cv(self.data, cam)
+        return rot.T @ omega_world
+
     def navigation_estimate(self, vehicle: str) -> NavigationEstimate:
         """What ``vehicle`` believes about its body pose now (with its 6x6 covariance)."""
         heli = self._vehicle(vehicle)

@@ -305,3 +305,21 @@ def test_ground_texture_is_not_a_flat_colour_from_altitude(gl_backend, altitude_
     blocks = grey[: h // 8 * 8, : wd // 8 * 8].reshape(h // 8, 8, wd // 8, 8).std(axis=(1, 3))
     assert np.median(blocks) > 2.0
     assert grey.std() > 6.0
+
+
+def test_camera_angular_velocity_is_in_the_cameras_axes(world):
+    world.place_vehicle("heliv", np.array([60.0, 60.0, 40.0]), 0.0)
+    world.point_gimbal("heliv", np.array([60.0, 90.0, 0.0]))
+    world.advance_to(world.time_s + 4.0)
+    still = world.camera_angular_velocity("heliv", "visual")
+    assert np.linalg.norm(still) < 0.05  # hovering, pointed: (nearly) at rest
+    # slew the gimbal to a target elsewhere: the camera turns, and the rate reported is the
+    # carrying body's, in the camera's own frame
+    world.point_gimbal("heliv", np.array([90.0, 60.0, 0.0]))
+    world.advance_to(world.time_s + 0.15)
+    w = world.camera_angular_velocity("heliv", "visual")
+    rot = world.sensor_pose_true("heliv", "visual").rotation
+    cam = world.camera_id("heliv", "visual")
+    body = int(world.model.cam_bodyid[cam])
+    assert rot @ w == pytest.approx(world.data.cvel[body][:3], abs=1e-9)
+    assert np.linalg.norm(w) > 0.1
