@@ -207,6 +207,7 @@ class FireEntity:
         self._smoke_phase = np.arange(config.smoke_puffs) / max(config.smoke_puffs, 1)
         self._geoms: dict[str, np.ndarray] = {}
         self._layout: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
+        self._truth_cache: tuple[float, bool, FireTruth] | None = None
 
     @property
     def prefix(self) -> str:
@@ -285,7 +286,15 @@ class FireEntity:
             self.spread.advance_to(time_s)
 
     def truth(self, time_s: float) -> FireTruth:
-        """Ground truth at ``time_s`` (after :meth:`advance`)."""
+        """Ground truth at ``time_s`` (after :meth:`advance`; the last one is cached)."""
+        cached = self._truth_cache
+        if cached is not None and cached[0] == time_s and cached[1] == self._ignited:
+            return cached[2]
+        out = self._truth(time_s)
+        self._truth_cache = (time_s, self._ignited, out)
+        return out
+
+    def _truth(self, time_s: float) -> FireTruth:
         cfg = self.config
         area, centre_xy = 0.0, np.asarray(cfg.centre_xy_m, dtype=np.float64)
         if self._ignited:
@@ -294,6 +303,7 @@ class FireEntity:
             if area > 0:
                 centre_xy = np.asarray(state.centre_xy_m, dtype=np.float64)
         centre = np.array([*centre_xy, float(self._elevation_at(centre_xy[None])[0])])
+        centre.setflags(write=False)  # the truth is cached: shared, never edited
         diameter = math.sqrt(4.0 * area / math.pi)
         q = cfg.heat_release_kw_m2 * area
         return FireTruth(

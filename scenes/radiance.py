@@ -524,6 +524,7 @@ class RadianceRenderer:
                 sh.close()
             sh = self._shader = GLRadianceShader(w, h)
         sh.begin()
+        sh.use("base")
         # once per world
         m = world.model
         geom = np.zeros((1, m.ngeom, 4), np.float32)
@@ -564,8 +565,8 @@ class RadianceRenderer:
         smoke_lo = np.zeros((MAX_FIRES, 3), np.float32)
         smoke_hi = np.zeros((MAX_FIRES, 3), np.float32)
         puff_rows: list[np.ndarray] = []
-        flame_rect = np.zeros((MAX_FIRES, 4), np.int32)
-        smoke_rect = np.zeros((MAX_FIRES, 4), np.int32)
+        flame_rects: dict[int, tuple[int, int, int, int]] = {}
+        smoke_rects: dict[int, tuple[int, int, int, int]] = {}
         n_disks = 0
         pos = pose.position_m
         burn, burn_geo = self._burn_raster(t_now)
@@ -596,8 +597,8 @@ class RadianceRenderer:
                 flame_kappa[f] = optics.absorption_per_m * 600.0 / self._lambda
                 flame_lo[f], flame_hi[f] = vol.bounds(tongues)
                 rect = _screen_rect(flame_lo[f], flame_hi[f], pose.rotation, pos, k)
-                if rect is not None:  # (c0, r0, c1, r1); none: the zero rectangle
-                    flame_rect[f] = (rect[2], rect[0], rect[3], rect[1])
+                if rect is not None:
+                    flame_rects[f] = rect
                 # the puffing latent series over every shed time the volume can ask for
                 proc = vol._puff(d)
                 dt = proc.dt_s
@@ -617,7 +618,7 @@ class RadianceRenderer:
                 smoke_lo[f], smoke_hi[f] = plume.box(src)
                 rect = _screen_rect(smoke_lo[f], smoke_hi[f], pose.rotation, pos, k)
                 if rect is not None:
-                    smoke_rect[f] = (rect[2], rect[0], rect[3], rect[1])
+                    smoke_rects[f] = rect
         width = max([r.size for r in puff_rows] + [2])
         puff = np.zeros((max(n_f, 1), width), np.float32)
         for f, r in enumerate(puff_rows):
@@ -630,57 +631,75 @@ class RadianceRenderer:
         sh.texture("depth", "t_depth", depth, "nearest")
         sh.texture("gid", "t_gid", frame.geom_id.astype(np.int32))
         ter_geo = (*world.terrain.origin_m, world.terrain.resolution_m, 0.0)
-        sh.set_uniforms(
-            {
-                "W": w,
-                "H": h,
-                "R": np.asarray(pose.rotation, dtype=np.float32),
-                "C": np.asarray(pos, dtype=np.float32),
-                "K": (k.fx_px, k.fy_px, k.cx_px, k.cy_px),
-                "terrain_code": self._terrain_code,
-                "tex_exposure": float(TEXTURE_EXPOSURE),
-                "inv_ccm": np.linalg.inv(self.response.colour_matrix).astype(np.float32),
-                "ter_geo": ter_geo,
-                "shade_geo": (x0s, y0s, sres, 0.0),
-                "cover_geo": (*cover.origin_m, cover.resolution_m, 0.0),
-                "water_code": int(LandCoverClass.WATER),
-                "sky_step": _SKY_TABLE_STEP_DEG,
-                "sun": self._sun.astype(np.float32),
-                "sky_level": self._sky_level,
-                "ground_albedo": _GROUND_ALBEDO,
-                "beta": _KOSCHMIEDER / self.atmosphere.visibility_m,
-                "char_albedo": CHAR_ALBEDO,
-                "ember": self._ember,
-                "glint_var": 0.003 + 0.00512 * float(np.hypot(*world.config.wind_m_s)),
-                "n_fires": n_f,
-                "time_s": float(t_now),
-                "turb_shape": None,
-                "n_disks": n_disks,
-                "tongue": tongue,
-                "flame_a": flame_a,
-                "flame_b": flame_b,
-                "flame_kappa": flame_kappa,
-                "flame_lo": flame_lo,
-                "flame_hi": flame_hi,
-                "puff_geo": puff_geo,
-                "bb_geo": (self._table.t_min_k, 1.0),
-                "flame_samples": _FLAME_SAMPLES,
-                "burn_geo": burn_geo,
-                "burn_disk": burn_disk,
-                "smoke_a": smoke_a,
-                "smoke_b": smoke_b,
-                "smoke_fire": smoke_fire,
-                "smoke_lo": smoke_lo,
-                "smoke_hi": smoke_hi,
-                "smoke_samples": _SMOKE_SAMPLES,
-            }
-        )
-        sh.set_ivec3("turb_shape", self._turb_shape())
-        sh.set_ivec4_array("flame_rect", flame_rect)
-        sh.set_ivec4_array("smoke_rect", smoke_rect)
-        sh.set_int_array("n_tongues", n_tongues)
-        sh.set_int_array("smoke_on", smoke_on)
-        return sh.draw()
+        uniforms = {
+            "W": w,
+            "H": h,
+            "R": np.asarray(pose.rotation, dtype=np.float32),
+            "C": np.asarray(pos, dtype=np.float32),
+            "K": (k.fx_px, k.fy_px, k.cx_px, k.cy_px),
+            "terrain_code": self._terrain_code,
+            "tex_exposure": float(TEXTURE_EXPOSURE),
+            "inv_ccm": np.linalg.inv(self.response.colour_matrix).astype(np.float32),
+            "ter_geo": ter_geo,
+            "shade_geo": (x0s, y0s, sres, 0.0),
+            "cover_geo": (*cover.origin_m, cover.resolution_m, 0.0),
+            "water_code": int(LandCoverClass.WATER),
+            "sky_step": _SKY_TABLE_STEP_DEG,
+            "sun": self._sun.astype(np.float32),
+            "sky_level": self._sky_level,
+            "ground_albedo": _GROUND_ALBEDO,
+            "beta": _KOSCHMIEDER / self.atmosphere.visibility_m,
+            "char_albedo": CHAR_ALBEDO,
+            "ember": self._ember,
+            "glint_var": 0.003 + 0.00512 * float(np.hypot(*world.config.wind_m_s)),
+            "n_fires": n_f,
+            "time_s": float(t_now),
+            "turb_shape": None,
+            "n_disks": n_disks,
+            "tongue": tongue,
+            "flame_a": flame_a,
+            "flame_b": flame_b,
+            "flame_kappa": flame_kappa,
+            "flame_lo": flame_lo,
+            "flame_hi": flame_hi,
+            "puff_geo": puff_geo,
+            "bb_geo": (self._table.t_min_k, 1.0),
+            "flame_samples": _FLAME_SAMPLES,
+            "burn_geo": burn_geo,
+            "burn_disk": burn_disk,
+            "smoke_a": smoke_a,
+            "smoke_b": smoke_b,
+            "smoke_fire": smoke_fire,
+            "smoke_lo": smoke_lo,
+            "smoke_hi": smoke_hi,
+            "smoke_samples": _SMOKE_SAMPLES,
+        }
+
+        def setup(program: str) -> None:
+            sh.use(program)
+            sh.set_uniforms(uniforms)
+            sh.set_ivec3("turb_shape", self._turb_shape())
+            sh.set_int_array("n_tongues", n_tongues)
+            sh.set_int_array("smoke_on", smoke_on)
+
+        setup("base")
+        sh.draw()
+        if flame_rects:
+            setup("flame")
+            for f, rect in flame_rects.items():
+                sh.set_uniforms({"fire_index": f})
+                sh.draw(rect, blend=True)
+        if smoke_rects:
+            # on a grid of blocks, as the reference (the smoke is smooth at that scale)
+            step = max(1, w // _SMOKE_GRID_PX)
+            setup("smoke")
+            sh.set_uniforms({"grid_step": step})
+
+            def fire_pass(f):
+                return lambda: sh.set_uniforms({"fire_index": f})
+
+            sh.smoke_grid(step, [(rect, fire_pass(f)) for f, rect in smoke_rects.items()])
+        return sh.read()
 
     def _turb_shape(self) -> tuple[int, int, int]:
         vol = next(iter(self._flames.values()), None)
@@ -820,13 +839,15 @@ def _fresnel(cos_i: np.ndarray, n: float = 1.34) -> np.ndarray:
 def _screen_rect(lo, hi, rot, pos, k, pad: int = 2):
     """Pixel rectangle ``(r0, r1, c0, c1)`` that holds a world box's image, or None if unseen.
 
-    The projections of the box's eight corners, padded; the whole image when a corner lies
-    behind the camera (the box surrounds or touches it).
+    The projections of the box's eight corners, padded; None when the box lies wholly behind
+    the camera, the whole image when it straddles the camera's plane (surrounds or touches it).
     """
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
                         for z in (lo[2], hi[2])])  # fmt: skip
     cam = (corners - pos) @ np.asarray(rot)
     h, w = k.height_px, k.width_px
+    if np.all(cam[:, 2] <= 0.1):
+        return None  # wholly behind the camera
     if np.any(cam[:, 2] <= 0.1):
         return 0, h, 0, w
     u = k.fx_px * cam[:, 0] / cam[:, 2] + k.cx_px

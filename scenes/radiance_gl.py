@@ -41,9 +41,8 @@ void main() {
 }
 """
 
-_FRAGMENT = """
+_COMMON = """
 #version 450
-layout(location = 0) out vec4 o_rad;
 
 uniform int W;
 uniform int H;
@@ -99,7 +98,6 @@ uniform vec3 flame_kappa[16];
 uniform vec3 flame_lo[16];
 uniform vec3 flame_hi[16];
 uniform int flame_samples;
-uniform ivec4 flame_rect[16];  // image rectangle (c0, r0, c1, r1) that holds fire f's box
 
 uniform int smoke_on[16];
 uniform vec4 smoke_a[16];
@@ -108,7 +106,6 @@ uniform vec3 smoke_fire[16];
 uniform vec3 smoke_lo[16];
 uniform vec3 smoke_hi[16];
 uniform int smoke_samples;
-uniform ivec4 smoke_rect[16];
 
 const float PI = 3.14159265358979;
 const float INTERMITTENCY_WIDTH = 0.35;
@@ -193,7 +190,9 @@ vec3 blackbody(float t) {
 // flame_a: height, lean.x, lean.y, base temperature
 // flame_b: u_c, lambda_z, diameter, unused
 // puff_geo: first sample index time (s), dt (s), samples, unused
-void flames(int f, vec3 o, vec3 d, float far_limit, inout vec3 col, inout float opacity) {
+void flames(int f, vec3 o, vec3 d, float far_limit, out vec3 em_out, out vec3 tau_out) {
+    em_out = vec3(0.0);
+    tau_out = vec3(1.0);
     vec2 t = box_hit(o, d, flame_lo[f], flame_hi[f], far_limit);
     if (t.y <= t.x) return;
     int k = flame_samples;
@@ -242,8 +241,8 @@ void flames(int f, vec3 o, vec3 d, float far_limit, inout vec3 col, inout float 
         emitted += tau * alpha * blackbody(temp);
         tau *= 1.0 - alpha;
     }
-    col = col * tau + emitted * flame_b[f].w;
-    opacity = max(opacity, 1.0 - (tau.r + tau.g + tau.b) / 3.0);
+    em_out = emitted * flame_b[f].w;
+    tau_out = tau;
 }
 
 // smoke_a: base xyz, base radius; smoke_b: flame height, Q kW, wind x, wind y
@@ -256,7 +255,9 @@ vec3 plume_offset(float z, int f, out float u) {
     return vec3(t * smoke_b[f].z, t * smoke_b[f].w, 0.0);
 }
 
-void smoke(int f, vec3 o, vec3 d, float far_limit, inout vec3 col) {
+void smoke(int f, vec3 o, vec3 d, float far_limit, out vec3 em_out, out float tau_out) {
+    em_out = vec3(0.0);
+    tau_out = 1.0;
     vec2 t = box_hit(o, d, smoke_lo[f], smoke_hi[f], far_limit);
     if (t.y <= t.x) return;
     int k = smoke_samples;
@@ -298,8 +299,16 @@ void smoke(int f, vec3 o, vec3 d, float far_limit, inout vec3 col) {
         acc += tau * (1.0 - exp(-step_)) * source;
         tau *= exp(-step_);
     }
-    col = col * tau + acc;
+    em_out = acc;
+    tau_out = tau;
 }
+
+"""
+
+_BASE = (
+    _COMMON
+    + """
+layout(location = 0) out vec4 o_rad;
 
 void main() {
     int x = int(gl_FragCoord.x);
@@ -391,21 +400,90 @@ void main() {
         col = rad * tau + sky_at(d, true) * (1.0 - tau);
         far_limit = dist;
     }
-    float opacity = 0.0;
-    ivec2 px = ivec2(x, y);
-    for (int f = 0; f < n_fires; ++f) {
-        ivec4 rc = flame_rect[f];
-        if (n_tongues[f] > 0 && all(greaterThanEqual(px, rc.xy)) && all(lessThan(px, rc.zw)))
-            flames(f, C, d, far_limit, col, opacity);
-    }
-    for (int f = 0; f < n_fires; ++f) {
-        ivec4 rc = smoke_rect[f];
-        if (smoke_on[f] != 0 && all(greaterThanEqual(px, rc.xy)) && all(lessThan(px, rc.zw)))
-            smoke(f, C, d, far_limit, col);
-    }
-    o_rad = vec4(max(col, vec3(0.0)), opacity);
+    o_rad = vec4(max(col, vec3(0.0)), 0.0);
 }
 """
+)
+
+_FLAME = (
+    _COMMON
+    + """
+uniform int fire_index;
+layout(location = 0, index = 0) out vec4 o_src;
+layout(location = 0, index = 1) out vec4 o_factor;
+
+float far_of(int x, int y) {
+    vec3 p;
+    return surface_point(x, y, p) ? length(p - C) : 1e30;
+}
+
+void main() {
+    int x = int(gl_FragCoord.x);
+    int y = H - 1 - int(gl_FragCoord.y);
+    vec3 em;
+    vec3 tau;
+    flames(fire_index, C, ray_dir(x, y), far_of(x, y), em, tau);
+    // blended as dst = src + dst * factor (dual-source), opacity by max
+    o_src = vec4(em, 1.0 - (tau.r + tau.g + tau.b) / 3.0);
+    o_factor = vec4(tau, 1.0);
+}
+"""
+)
+
+_COMPOSITE = """
+#version 450
+uniform int W;
+uniform int H;
+uniform int grid_step;
+uniform sampler2D t_smoke_grid;  // em.rgb, transmittance in a; row 0 at the bottom
+layout(location = 0, index = 0) out vec4 o_src;
+layout(location = 0, index = 1) out vec4 o_factor;
+
+void main() {
+    // bilinear over the coarse pixels' centres, which stand at their blocks' centres
+    int hc = (H + grid_step - 1) / grid_step;
+    float x = gl_FragCoord.x - 0.5;
+    float y_top = float(H - 1) - (gl_FragCoord.y - 0.5);
+    float half_step = float(grid_step / 2);
+    vec2 c = vec2((x - half_step) / float(grid_step), (y_top - half_step) / float(grid_step));
+    vec2 size = vec2(textureSize(t_smoke_grid, 0));
+    vec2 uv = vec2((c.x + 0.5) / size.x, 1.0 - (c.y + 0.5) / size.y);
+    vec4 g = texture(t_smoke_grid, uv);
+    o_src = vec4(g.rgb, 0.0);
+    o_factor = vec4(vec3(g.a), 1.0);
+}
+"""
+
+_SMOKE = (
+    _COMMON
+    + """
+uniform int fire_index;
+layout(location = 0, index = 0) out vec4 o_src;
+layout(location = 0, index = 1) out vec4 o_factor;
+
+float far_of(int x, int y) {
+    vec3 p;
+    return surface_point(x, y, p) ? length(p - C) : 1e30;
+}
+
+uniform int grid_step;  // one coarse pixel stands for grid_step x grid_step image pixels
+
+void main() {
+    // the coarse pixel traces the ray of the image pixel at its block's centre
+    int hc = (H + grid_step - 1) / grid_step;
+    int xc = int(gl_FragCoord.x);
+    int yc = hc - 1 - int(gl_FragCoord.y);
+    int x = min(xc * grid_step + grid_step / 2, W - 1);
+    int y = min(yc * grid_step + grid_step / 2, H - 1);
+    vec3 em;
+    float tau;
+    smoke(fire_index, C, ray_dir(x, y), far_of(x, y), em, tau);
+    // accumulated over the fires in the coarse buffer: rgb = em + rgb tau, a = a tau
+    o_src = vec4(em, 0.0);
+    o_factor = vec4(vec3(tau), tau);
+}
+"""
+)
 
 
 def _gl():
@@ -415,7 +493,14 @@ def _gl():
 
 
 class GLRadianceShader:
-    """Compiles the pass's shader in its own offscreen context and runs it per frame.
+    """Compiles the pass's shaders in their own offscreen context and runs them per frame.
+
+    Three programs share one set of textures: the base pass (ground, objects, sky, air) over
+    the whole image, then each fire's flames and each fire's smoke over their boxes' image
+    rectangles only (scissored), composited by dual-source blending (``dst = src + dst *
+    transmittance``; the flame opacity by ``max``), in the reference's order. Per-pixel cost
+    follows the pixels a volume covers: the CPU rasteriser runs both sides of a branch, so a
+    volume tested inside the base pass would cost every pixel.
 
     Args:
         width: image width, pixels.
@@ -424,7 +509,7 @@ class GLRadianceShader:
 
     Raises:
         scenes.render.RenderingUnavailable: no GL context.
-        RuntimeError: the shader does not compile or link (the log is in the message).
+        RuntimeError: a shader does not compile or link (the log is in the message).
     """
 
     def __init__(self, width: int, height: int, backend: str | None = None) -> None:
@@ -433,7 +518,10 @@ class GLRadianceShader:
         self.width, self.height = int(width), int(height)
         self._ctx, self.backend = open_gl_context(8, 8, backend)
         gl = _gl()
-        self._program = self._link(gl)
+        self._programs = {name: self._link(gl, src) for name, src in (
+            ("base", _BASE), ("flame", _FLAME), ("smoke", _SMOKE),
+            ("composite", _COMPOSITE))}  # fmt: skip
+        self._current = "base"
         self._vao = gl.glGenVertexArrays(1)
         self._fbo = gl.glGenFramebuffers(1)
         self._color = gl.glGenTextures(1)
@@ -448,13 +536,16 @@ class GLRadianceShader:
         )
         if gl.glCheckFramebufferStatus(gl.GL_FRAMEBUFFER) != gl.GL_FRAMEBUFFER_COMPLETE:
             raise RuntimeError("radiance shader: the float framebuffer is incomplete")
+        self._grid: tuple[int, int, int, int] | None = None  # (step, fbo, texture, unit)
         self._textures: dict[str, int] = {}
         self._units: dict[str, int] = {}
+        self._samplers: dict[str, int] = {}
         self._static: set[str] = set()
-        self._locations: dict[str, int] = {}
+        self._locations: dict[tuple[str, str], int] = {}
 
     # ----------------------------------------------------------------- GL plumbing
-    def _link(self, gl) -> int:
+    @staticmethod
+    def _link(gl, fragment: str) -> int:
         def compile_(kind, src):
             sh = gl.glCreateShader(kind)
             gl.glShaderSource(sh, src)
@@ -465,10 +556,8 @@ class GLRadianceShader:
             return sh
 
         prog = gl.glCreateProgram()
-        vs = compile_(gl.GL_VERTEX_SHADER, _VERTEX)
-        fs = compile_(gl.GL_FRAGMENT_SHADER, _FRAGMENT)
-        gl.glAttachShader(prog, vs)
-        gl.glAttachShader(prog, fs)
+        gl.glAttachShader(prog, compile_(gl.GL_VERTEX_SHADER, _VERTEX))
+        gl.glAttachShader(prog, compile_(gl.GL_FRAGMENT_SHADER, fragment))
         gl.glLinkProgram(prog)
         if not gl.glGetProgramiv(prog, gl.GL_LINK_STATUS):
             log = gl.glGetProgramInfoLog(prog).decode(errors="replace")
@@ -476,18 +565,29 @@ class GLRadianceShader:
         return prog
 
     def _loc(self, name: str) -> int:
-        if name not in self._locations:
-            self._locations[name] = _gl().glGetUniformLocation(self._program, name)
-        return self._locations[name]
+        key = (self._current, name)
+        if key not in self._locations:
+            self._locations[key] = _gl().glGetUniformLocation(self._programs[self._current], name)
+        return self._locations[key]
 
-    def _texture(self, name: str, sampler: str, data: np.ndarray, kind: str, *, static=False):
+    def use(self, program: str) -> None:
+        """Make ``program`` (``"base"``, ``"flame"``, ``"smoke"``) current, its samplers set."""
+        gl = _gl()
+        self._current = program
+        gl.glUseProgram(self._programs[program])
+        for sampler, unit in self._samplers.items():
+            loc = self._loc(sampler)
+            if loc >= 0:
+                gl.glUniform1i(loc, unit)
+
+    def _texture(self, name: str, sampler: str, data, kind: str, *, static=False):
         """Upload ``data`` (its dtype and channels pick the format) and bind it to ``sampler``."""
         gl = _gl()
         if static and name in self._static:  # uploaded before: bind it again (data unused)
             unit = self._units[name]
             gl.glActiveTexture(gl.GL_TEXTURE0 + unit)
             gl.glBindTexture(self._target(kind), self._textures[name])
-            gl.glUniform1i(self._loc(sampler), unit)
+            self._samplers[sampler] = unit
             return
         if name not in self._textures:
             self._textures[name] = gl.glGenTextures(1)
@@ -513,9 +613,10 @@ class GLRadianceShader:
         else:  # pragma: no cover - callers pass these types only
             raise TypeError(f"radiance shader: texture {name!r} of dtype {a.dtype}")
         gl.glPixelStorei(gl.GL_UNPACK_ALIGNMENT, 1)
-        ptr = a.ctypes.data_as(ctypes.c_void_p)
         if kind == "1d":
-            gl.glTexImage1D(target, 0, internal, a.shape[0], 0, fmt, typ, ptr)
+            gl.glTexImage1D(
+                target, 0, internal, a.shape[0], 0, fmt, typ, a.ctypes.data_as(ctypes.c_void_p)
+            )
         elif kind == "3d":
             # numpy (nx, ny, nz, c) with x fastest in GL: pass the transposed layout
             nx, ny, nz = a.shape[:3]
@@ -524,15 +625,17 @@ class GLRadianceShader:
                 target, 0, internal, nx, ny, nz, 0, fmt, typ, t.ctypes.data_as(ctypes.c_void_p)
             )
         else:
-            gl.glTexImage2D(target, 0, internal, a.shape[1], a.shape[0], 0, fmt, typ, ptr)
-        linear = a.dtype == np.float32 and kind not in ("nearest",)
-        filt = gl.GL_LINEAR if linear else gl.GL_NEAREST
+            gl.glTexImage2D(
+                target, 0, internal, a.shape[1], a.shape[0], 0, fmt, typ,
+                a.ctypes.data_as(ctypes.c_void_p),
+            )  # fmt: skip
+        filt = gl.GL_LINEAR if a.dtype == np.float32 and kind != "nearest" else gl.GL_NEAREST
         gl.glTexParameteri(target, gl.GL_TEXTURE_MIN_FILTER, filt)
         gl.glTexParameteri(target, gl.GL_TEXTURE_MAG_FILTER, filt)
         wrap = gl.GL_REPEAT if kind == "3d" else gl.GL_CLAMP_TO_EDGE
         for axis in (gl.GL_TEXTURE_WRAP_S, gl.GL_TEXTURE_WRAP_T, gl.GL_TEXTURE_WRAP_R):
             gl.glTexParameteri(target, axis, wrap)
-        gl.glUniform1i(self._loc(sampler), unit)
+        self._samplers[sampler] = unit
         if static:
             self._static.add(name)
 
@@ -542,12 +645,12 @@ class GLRadianceShader:
         return {"1d": gl.GL_TEXTURE_1D, "3d": gl.GL_TEXTURE_3D}.get(kind, gl.GL_TEXTURE_2D)
 
     def set_uniforms(self, values: dict[str, object]) -> None:
-        """Set scalars, vectors, matrices and arrays by their GLSL names."""
+        """Set scalars, vectors, matrices and arrays by their GLSL names (current program)."""
         gl = _gl()
         for name, v in values.items():
             loc = self._loc(name)
             if loc < 0 or v is None:
-                continue  # optimised away (e.g. no fire uses it), or set by a typed setter
+                continue  # not used by this program, or set by a typed setter
             if isinstance(v, int | np.integer) and not isinstance(v, bool):
                 gl.glUniform1i(loc, int(v))
                 continue
@@ -570,45 +673,114 @@ class GLRadianceShader:
         if loc >= 0:
             _gl().glUniform3i(loc, *(int(v) for v in values))
 
-    def set_ivec4_array(self, name: str, values) -> None:
-        """Set an ``ivec4[]`` uniform from an (N, 4) array."""
-        a = np.ascontiguousarray(values, dtype=np.int32)
-        loc = self._loc(name)
-        if loc >= 0:
-            _gl().glUniform4iv(loc, a.shape[0], a.ravel())
-
     def set_int_array(self, name: str, values) -> None:
         """Set an ``int[]`` uniform."""
-        gl = _gl()
         loc = self._loc(name)
         if loc >= 0:
-            gl.glUniform1iv(loc, len(values), np.asarray(values, dtype=np.int32))
+            _gl().glUniform1iv(loc, len(values), np.asarray(values, dtype=np.int32))
 
     # ----------------------------------------------------------------- a frame
     def begin(self) -> None:
-        """Make the context current and the program active (before textures and uniforms)."""
+        """Make the context current (before textures and uniforms)."""
         self._ctx.make_current()
-        gl = _gl()
-        gl.glUseProgram(self._program)
 
     def texture(self, name, sampler, data, kind="2d", *, static=False) -> None:
         """Upload (or, static, reuse) a texture for ``sampler`` (see :meth:`_texture`)."""
         self._texture(name, sampler, data, kind, static=static)
 
-    def draw(self) -> tuple[np.ndarray, np.ndarray]:
-        """Run the shader; ``(radiance (H, W, 3), opacity (H, W))`` float32, row 0 at the top."""
+    def draw(self, rect: tuple[int, int, int, int] | None = None, *, blend: bool = False):
+        """Run the current program over the image, or only over ``rect`` = (r0, r1, c0, c1).
+
+        ``blend``: composite the volume passes' dual-source output over what is there.
+        """
         gl = _gl()
         gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, self._fbo)
         gl.glViewport(0, 0, self.width, self.height)
         gl.glDisable(gl.GL_DEPTH_TEST)
-        gl.glDisable(gl.GL_BLEND)
+        if rect is None:
+            gl.glDisable(gl.GL_SCISSOR_TEST)
+        else:
+            r0, r1, c0, c1 = rect
+            gl.glEnable(gl.GL_SCISSOR_TEST)
+            gl.glScissor(c0, self.height - r1, c1 - c0, r1 - r0)  # GL rows run bottom-up
+        if blend:
+            gl.glEnable(gl.GL_BLEND)
+            gl.glBlendEquationSeparate(gl.GL_FUNC_ADD, gl.GL_MAX)
+            gl.glBlendFuncSeparate(gl.GL_ONE, gl.GL_SRC1_COLOR, gl.GL_ONE, gl.GL_ONE)
+        else:
+            gl.glDisable(gl.GL_BLEND)
         gl.glBindVertexArray(self._vao)
         gl.glDrawArrays(gl.GL_TRIANGLES, 0, 3)
+        gl.glDisable(gl.GL_SCISSOR_TEST)
+        gl.glDisable(gl.GL_BLEND)
+
+    def smoke_grid(self, step: int, passes) -> None:
+        """Trace the smoke on a grid of ``step``-pixel blocks, then composite it over the image.
+
+        ``passes``: for each fire to draw, its image rectangle ``(r0, r1, c0, c1)`` and a
+        callable that sets its uniforms (the smoke program is current). The coarse buffer
+        starts at (0, 0, 0, 1) and accumulates the fires by dual-source blending, each over its
+        rectangle's blocks only; the composite pass lays it over the image bilinearly.
+        """
+        gl = _gl()
+        wc = -(-self.width // step)
+        hc = -(-self.height // step)
+        if self._grid is None or self._grid[0] != step:
+            fbo = gl.glGenFramebuffers(1)
+            tex = gl.glGenTextures(1)
+            unit = len(self._units)
+            self._units["_smoke_grid"] = unit
+            gl.glActiveTexture(gl.GL_TEXTURE0 + unit)
+            gl.glBindTexture(gl.GL_TEXTURE_2D, tex)
+            gl.glTexImage2D(
+                gl.GL_TEXTURE_2D, 0, gl.GL_RGBA32F, wc, hc, 0, gl.GL_RGBA, gl.GL_FLOAT, None
+            )
+            for par, val in (
+                (gl.GL_TEXTURE_MIN_FILTER, gl.GL_LINEAR),
+                (gl.GL_TEXTURE_MAG_FILTER, gl.GL_LINEAR),
+                (gl.GL_TEXTURE_WRAP_S, gl.GL_CLAMP_TO_EDGE),
+                (gl.GL_TEXTURE_WRAP_T, gl.GL_CLAMP_TO_EDGE),
+            ):
+                gl.glTexParameteri(gl.GL_TEXTURE_2D, par, val)
+            gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
+            gl.glFramebufferTexture2D(
+                gl.GL_FRAMEBUFFER, gl.GL_COLOR_ATTACHMENT0, gl.GL_TEXTURE_2D, tex, 0
+            )
+            self._grid = (step, fbo, tex, unit)
+        _, fbo, tex, unit = self._grid
+        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
+        gl.glViewport(0, 0, wc, hc)
+        gl.glClearColor(0.0, 0.0, 0.0, 1.0)
+        gl.glClear(gl.GL_COLOR_BUFFER_BIT)
+        gl.glEnable(gl.GL_BLEND)
+        gl.glBlendEquation(gl.GL_FUNC_ADD)
+        gl.glBlendFuncSeparate(gl.GL_ONE, gl.GL_SRC1_COLOR, gl.GL_ZERO, gl.GL_SRC1_ALPHA)
+        gl.glBindVertexArray(self._vao)
+        gl.glEnable(gl.GL_SCISSOR_TEST)
+        for (r0, r1, c0, c1), set_fire in passes:
+            r0c, c0c = r0 // step, c0 // step
+            r1c, c1c = -(-r1 // step), -(-c1 // step)
+            gl.glScissor(c0c, hc - r1c, c1c - c0c, r1c - r0c)
+            set_fire()
+            gl.glDrawArrays(gl.GL_TRIANGLES, 0, 3)
+        gl.glDisable(gl.GL_SCISSOR_TEST)
+        gl.glDisable(gl.GL_BLEND)
+        # composite over the full-resolution image
+        self.use("composite")
+        gl.glActiveTexture(gl.GL_TEXTURE0 + unit)
+        gl.glBindTexture(gl.GL_TEXTURE_2D, tex)
+        gl.glUniform1i(self._loc("t_smoke_grid"), unit)
+        self.set_uniforms({"W": self.width, "H": self.height, "grid_step": step})
+        self.draw(blend=True)
+
+    def read(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(radiance (H, W, 3), opacity (H, W))`` float32, row 0 at the top (waits for GL)."""
+        gl = _gl()
+        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, self._fbo)
         out = np.empty((self.height, self.width, 4), np.float32)
         gl.glReadPixels(
-            0, 0, self.width, self.height, gl.GL_RGBA, gl.GL_FLOAT, out.ctypes.data_as(
-                ctypes.c_void_p
-            ),
+            0, 0, self.width, self.height, gl.GL_RGBA, gl.GL_FLOAT,
+            out.ctypes.data_as(ctypes.c_void_p),
         )  # fmt: skip
         out = np.flipud(out)
         return np.ascontiguousarray(out[..., :3]), np.ascontiguousarray(out[..., 3])
