@@ -222,3 +222,36 @@ def test_water_reflects_the_fresnel_share_of_the_sun(flat):
     best = v.reshape(-1, 3)[np.argmax(glint)]
     assert abs(best[0]) < 0.02 and best[1] > 0.7
     assert math.degrees(math.asin(best[2])) == pytest.approx(40.0, abs=7.0)
+
+
+def test_screen_rectangles_of_boxes():
+    from scenes.radiance import _screen_rect
+
+    k = CameraIntrinsics.from_hfov(60.0, *_PX)
+    rot = np.eye(3)  # camera axes = world axes: looking along +z
+    pos = np.zeros(3)
+    # a box ahead projects inside the image, padded by 2 px
+    r0, r1, c0, c1 = _screen_rect(
+        np.array([-1.0, -1.0, 10.0]), np.array([1.0, 1.0, 12.0]), rot, pos, k
+    )
+    u = k.fx_px * 1.0 / 10.0
+    assert c0 == pytest.approx(k.cx_px - u - 2, abs=1.01) and c1 == pytest.approx(
+        k.cx_px + u + 3, abs=1.01
+    )
+    assert 0 <= r0 < r1 <= _PX[1]
+    # wholly behind: nothing; straddling the camera's plane: the whole image; off to the side:
+    # nothing
+    assert (
+        _screen_rect(np.array([-1.0, -1.0, -12.0]), np.array([1.0, 1.0, -10.0]), rot, pos, k)
+        is None
+    )
+    assert _screen_rect(np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 5.0]), rot, pos, k) == (
+        0,
+        _PX[1],
+        0,
+        _PX[0],
+    )
+    assert (
+        _screen_rect(np.array([100.0, -1.0, 10.0]), np.array([101.0, 1.0, 12.0]), rot, pos, k)
+        is None
+    )
