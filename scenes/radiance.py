@@ -575,8 +575,12 @@ class RadianceRenderer:
             plume = self._smoke.get(fire.config.fire_id)
             if not (hasattr(fire.spread, "burning") and hasattr(fire.spread, "origin_m")):
                 tr = fire.truth(t_now)
-                burn_disk[n_disks] = (*tr.centre_m[:2], 0.5 * tr.diameter_m, float(tr.burning))
-                n_disks += 1
+                rad_m = 0.5 * tr.diameter_m
+                lo = np.array([tr.centre_m[0] - rad_m, tr.centre_m[1] - rad_m, tr.centre_m[2] - 1])
+                hi = np.array([tr.centre_m[0] + rad_m, tr.centre_m[1] + rad_m, tr.centre_m[2] + 1])
+                if tr.burning and _screen_rect(lo, hi, pose.rotation, pos, k) is not None:
+                    burn_disk[n_disks] = (*tr.centre_m[:2], rad_m, 1.0)  # its ground in view
+                    n_disks += 1
             row = np.zeros(2, np.float32)
             tongues, optics = fire_tongues(fire, t_now)
             if tongues:

@@ -50,7 +50,8 @@ uniform mat3 R;
 uniform vec3 C;
 uniform vec4 K;
 
-uniform sampler2D t_albedo;
+uniform sampler2D t_albedo;  // the unlit render's 8-bit codes (decoded exactly below: the
+                             // texture unit's own sRGB decoding is approximate on llvmpipe)
 uniform sampler2D t_depth;
 uniform isampler2D t_gid;
 uniform sampler2D t_geom;
@@ -80,8 +81,8 @@ uniform int n_fires;
 uniform float time_s;
 uniform usampler2D t_burn;    // every lattice fire's cells: bit 0 burning, bit 1 burnt
 uniform vec4 burn_geo;        // x0, y0, cell, any lattice fire (1) or none (0)
-uniform int n_disks;
-uniform vec4 burn_disk[16];   // static fires: centre x, y, radius, burning
+uniform int n_disks;          // the static fires whose ground is in view
+uniform vec4 burn_disk[16];   // centre x, y, radius, burning
 
 uniform sampler3D t_turb;     // the fires' flame turbulence stacked along z, one padded plane each
 uniform sampler3D t_smoke_turb;
