@@ -2,6 +2,7 @@
 sky, sunlit and shaded ground, objects, haze, water, flames and smoke."""
 
 import numpy as np
+import pytest
 
 import scenes.radiance as radiance
 from scenes import FireConfig, SceneRenderer
@@ -64,3 +65,16 @@ def test_shader_matches_the_reference_on_flames_and_smoke(gl_backend, monkeypatc
         _assert_close(gl, ref, rel=2e-3, share=0.01)
         assert np.abs(gl.flame_opacity - ref.flame_opacity).mean() < 2e-3
         assert np.mean(gl.fire_truth != ref.fire_truth) < 0.002
+
+
+def test_shader_limits_are_named(gl_backend):
+    fires = tuple(FireConfig(f"f{i}", (20.0 + 9.0 * (i % 18), 20.0 + 40.0 * (i // 18)), 1.0)
+                  for i in range(17))  # fmt: skip
+    world = _world(fires=fires)
+    rr = RadianceRenderer(world, NIKON_D5100, rng=np.random.default_rng(0))
+    with SceneRenderer(world.model, *_PX) as r:
+        with pytest.raises(ValueError, match="at most 16 fires"):
+            rr.render(r, "heliv", "visual")
+        assert rr.render(r, "heliv", "visual", method="numpy").radiance.shape == (_PX[1], _PX[0], 3)
+    with pytest.raises(ValueError, match="method"):
+        RadianceRenderer(world, NIKON_D5100, rng=np.random.default_rng(0), method="cuda")
