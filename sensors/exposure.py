@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -109,20 +110,29 @@ def unit_photon_rate(
     return photons * math.pi * transmission / (4.0 * f_number**2) * pixel_pitch_m**2
 
 
+@lru_cache(maxsize=8)
 def _centre_weights(shape: tuple[int, int], sigma: float) -> np.ndarray:
     h, w = shape
     y = (np.arange(h) - (h - 1) / 2.0)[:, None]
     x = (np.arange(w) - (w - 1) / 2.0)[None, :]
     s = sigma * math.hypot(h, w)
     wts = np.exp(-(x * x + y * y) / (2.0 * s * s)).astype(np.float32)
-    return wts / wts.sum()
+    wts /= wts.sum()
+    wts.setflags(write=False)
+    return wts
 
 
-def metered_luminance(linear_srgb: np.ndarray, control: ExposureControl) -> float:
-    """Centre-weighted mean luminance of a linear-sRGB image (any unit, >= 0)."""
+def metered_luminance(
+    linear_srgb: np.ndarray, control: ExposureControl, colour_matrix: np.ndarray | None = None
+) -> float:
+    """Centre-weighted mean luminance of a linear-sRGB image (any unit, >= 0).
+
+    With ``colour_matrix`` the image is raw camera RGB, taken to linear sRGB by it first.
+    """
     img = np.asarray(linear_srgb, dtype=np.float32)
-    y = img @ _LUMA
-    return float((y * _centre_weights(y.shape, control.centre_sigma)).sum())
+    weights = _LUMA if colour_matrix is None else (_LUMA @ np.asarray(colour_matrix, np.float32))
+    y = cv2.transform(np.ascontiguousarray(img), weights[None, :].astype(np.float32))
+    return float((y * _centre_weights(y.shape[:2], control.centre_sigma)).sum())
 
 
 def next_exposure_s(

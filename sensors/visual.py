@@ -848,6 +848,17 @@ def _check_rng(rng: object) -> np.random.Generator:
 # ------------------------------------------------------------------------ output
 
 
+@lru_cache(maxsize=2)
+def _output_lut(tone: str) -> np.ndarray:
+    """8-bit output codes of linear values ``i / 65535`` (the tone curve, or none)."""
+    x = np.arange(65536, dtype=np.float64) / 65535.0
+    if tone == "srgb":
+        x = _srgb_encode(x)
+    lut = np.rint(255.0 * x).astype(np.uint8)
+    lut.setflags(write=False)
+    return lut
+
+
 @lru_cache(maxsize=16)
 def _tone_lut(model: VisualCameraModel) -> np.ndarray:
     codes = np.arange(model.max_dn + 1, dtype=np.float64)
@@ -1086,7 +1097,7 @@ class VisualCamera:
             )
         if not np.all(np.isfinite(lin)) or float(lin.min(initial=0.0)) < 0.0:
             raise SensorError("radiance: values must be finite and >= 0")
-        metered = metered_luminance(lin @ self._ccm.T, m.exposure)
+        metered = metered_luminance(lin, m.exposure, colour_matrix=self._ccm)
         if self._exposure_s is None:
             self._exposure_s = next_exposure_s(
                 metered, float(self._unit_e_per_s[1]), m.full_well_e, m.exposure
@@ -1108,12 +1119,17 @@ class VisualCamera:
             mu *= self._ri[..., None]
         mu += np.float32(m.dark_electrons)
         dn = _emva_noise(mu, m, self._rng, _EXACT_POISSON_BELOW_E)
-        signal = (dn.astype(np.float32) - np.float32(m.black_level_dn)) * self._wb
-        srgb = signal @ self._ccm.T / np.float32(m.white_dn - m.black_level_dn)
-        np.clip(srgb, 0.0, 1.0, out=srgb)
-        if m.tone == "srgb":
-            srgb = _srgb_encode(srgb)
-        image = np.rint(srgb * 255.0).astype(np.uint8)
+        # white balance and the colour matrix in one 3 x 3 transform, on the fixed white level
+        scale = np.float32(1.0 / (m.white_dn - m.black_level_dn))
+        matrix = (self._ccm * self._wb[None, :] * scale).astype(np.float32)
+        offset = -(matrix @ np.full(3, m.black_level_dn, np.float32))
+        lin = cv2.transform(dn.astype(np.float32), np.hstack([matrix, offset[:, None]]))
+        # the tone curve through a 16-bit table (an output code moves by at most 1, rarely)
+        codes = np.empty(lin.shape, np.uint16)
+        np.multiply(np.clip(lin, 0.0, 1.0, out=lin), 65535.0, out=lin)
+        np.rint(lin, out=lin)
+        codes[:] = lin
+        image = np.take(_output_lut(m.tone), codes)
         if m.jpeg_quality is not None:
             image = jpeg_roundtrip(image, m.jpeg_quality)
         self._exposure_s = next_exposure_s(
