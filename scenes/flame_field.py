@@ -68,6 +68,7 @@ __all__ = [
     "FlameVolume",
     "TurbulenceField",
     "intermittency",
+    "march_box",
 ]
 
 _INTERMITTENCY_WIDTH = 0.35  # s_I of I(z) = Phi((1 - z/L) / s_I)
@@ -103,6 +104,45 @@ def intermittency(height_fraction) -> np.ndarray:
     """
     z = np.asarray(height_fraction, dtype=np.float64)
     return _normal_cdf((1.0 - z) / _INTERMITTENCY_WIDTH)
+
+
+def march_box(
+    origin_m: np.ndarray,
+    directions: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    max_range_m: np.ndarray,
+    samples: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Midpoint samples of rays through an axis-aligned box, up to a range (slab method).
+
+    Args:
+        origin_m: (3,) the rays' origin.
+        directions: (N, 3) unit directions.
+        lo: (3,) the box's low corner.
+        hi: (3,) its high corner.
+        max_range_m: (N,) where each ray stops (the opaque surface behind; inf: none).
+        samples: steps per crossing.
+
+    Returns:
+        ``(hit, ds, points)``: (m,) indices of the rays that cross the box before their
+        range, (m,) their step lengths, and (m, samples, 3) the steps' midpoints.
+    """
+    o = np.asarray(origin_m, dtype=np.float64)
+    d = np.asarray(directions, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        t_lo = (lo - o) * inv
+        t_hi = (hi - o) * inv
+    near = np.where(np.isnan(t_lo), -np.inf, np.minimum(t_lo, t_hi))
+    far = np.where(np.isnan(t_hi), np.inf, np.maximum(t_lo, t_hi))
+    t0 = np.maximum(near.max(axis=1), 0.0)
+    t1 = np.minimum(far.min(axis=1), max_range_m)
+    hit = np.flatnonzero(t1 > t0)
+    ds = (t1[hit] - t0[hit]) / samples
+    frac = (np.arange(samples) + 0.5) / samples
+    t = t0[hit, None] + (t1[hit] - t0[hit])[:, None] * frac[None, :]
+    return hit, ds, o + d[hit, None, :] * t[..., None]
 
 
 class TurbulenceField:
@@ -357,22 +397,9 @@ class FlameVolume:
         if not tongues:
             return out, trans
         lo, hi = self.bounds(tongues)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / d
-            t_lo = (lo - o) * inv
-            t_hi = (hi - o) * inv
-        near = np.where(np.isnan(t_lo), -np.inf, np.minimum(t_lo, t_hi))
-        far = np.where(np.isnan(t_hi), np.inf, np.maximum(t_lo, t_hi))
-        t0 = np.maximum(near.max(axis=1), 0.0)
-        t1 = np.minimum(far.min(axis=1), max_range_m)
-        hit = np.flatnonzero(t1 > t0)
+        hit, ds, pts = march_box(o, d, lo, hi, max_range_m, self._samples)
         if hit.size == 0:
             return out, trans
-        k = self._samples
-        ds = (t1[hit] - t0[hit]) / k
-        frac = (np.arange(k) + 0.5) / k
-        t = t0[hit, None] + (t1[hit] - t0[hit])[:, None] * frac[None, :]
-        pts = o + d[hit, None, :] * t[..., None]  # (m, k, 3)
         bases = np.array([tg.base_m for tg in tongues])  # (T, 3)
         radii = np.array([tg.radius_m for tg in tongues])
         lean = np.asarray(tongues[0].lean, dtype=np.float64)

@@ -143,6 +143,11 @@ bool surface_point(int x, int y, out vec3 p) {
     return g >= 0 && d < 1e29;
 }
 
+float far_of(int x, int y) {
+    vec3 p;
+    return surface_point(x, y, p) ? length(p - C) : 1e30;
+}
+
 vec3 sky_at(vec3 d, bool horizon) {
     float az = mod(degrees(atan(d.x, d.y)), 360.0);
     float el = horizon ? 0.0 : degrees(asin(clamp(d.z, 0.0, 1.0)));
@@ -413,11 +418,6 @@ uniform int fire_index;
 layout(location = 0, index = 0) out vec4 o_src;
 layout(location = 0, index = 1) out vec4 o_factor;
 
-float far_of(int x, int y) {
-    vec3 p;
-    return surface_point(x, y, p) ? length(p - C) : 1e30;
-}
-
 void main() {
     int x = int(gl_FragCoord.x);
     int y = H - 1 - int(gl_FragCoord.y);
@@ -461,11 +461,6 @@ _SMOKE = (
 uniform int fire_index;
 layout(location = 0, index = 0) out vec4 o_src;
 layout(location = 0, index = 1) out vec4 o_factor;
-
-float far_of(int x, int y) {
-    vec3 p;
-    return surface_point(x, y, p) ? length(p - C) : 1e30;
-}
 
 uniform int grid_step;  // one coarse pixel stands for grid_step x grid_step image pixels
 

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scenes.flame_field import TurbulenceField
+from scenes.flame_field import TurbulenceField, march_box
 
 __all__ = ["SmokeOptics", "SmokePlume", "plume_path"]
 
@@ -179,22 +179,9 @@ class SmokePlume:
         out = np.zeros((n, 3), np.float32)
         trans = np.ones(n, np.float32)
         lo, hi = self.box(src)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / d
-            t_lo = (lo - o) * inv
-            t_hi = (hi - o) * inv
-        near = np.where(np.isnan(t_lo), -np.inf, np.minimum(t_lo, t_hi)).max(axis=1)
-        far = np.where(np.isnan(t_hi), np.inf, np.maximum(t_lo, t_hi)).min(axis=1)
-        t0 = np.maximum(near, 0.0)
-        t1 = np.minimum(far, max_range_m)
-        hit = np.flatnonzero(t1 > t0)
+        hit, ds, pts = march_box(o, d, lo, hi, max_range_m, self._samples)
         if hit.size == 0:
             return out, trans
-        k = self._samples
-        ds = (t1[hit] - t0[hit]) / k
-        frac = (np.arange(k) + 0.5) / k
-        t = t0[hit, None] + (t1[hit] - t0[hit])[:, None] * frac[None, :]
-        pts = o + d[hit, None, :] * t[..., None]  # (m, k, 3)
         # only within 3 radii of the axis is there smoke (e^-9 beyond): light those samples
         z = np.maximum(pts[..., 2] - src.base_m[2] - src.flame_height_m, 0.0)
         _, off = plume_path(z, src.heat_release_kw, src.wind_m_s)

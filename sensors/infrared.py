@@ -805,18 +805,9 @@ def back_project(
     rows: np.ndarray | None = None,
     cols: np.ndarray | None = None,
 ) -> np.ndarray:
-    """World points seen by pixels (:func:`scenes.cameras.back_project`; errors as SensorError).
+    """World points seen by pixels: :func:`scenes.cameras.back_project`, errors as SensorError.
 
-    Args:
-        depth_m: (H, W) depth along the optical axis, metres (the render's).
-        rotation: (3, 3) sensor-to-world rotation (OpenCV sensor axes).
-        position_m: (3,) sensor position, world metres.
-        intrinsics: the camera that rendered ``depth_m``.
-        rows: optional (N,) pixel rows; None: every pixel.
-        cols: (N,) pixel columns, with ``rows``.
-
-    Returns:
-        (N, 3) float64 world points, or (H, W, 3) for every pixel (non-finite on the sky).
+    Arguments and result as there; a bad depth image is named (``depth_m``).
     """
     k = intrinsics
     depth = _image("depth_m", depth_m, (k.height_px, k.width_px))
