@@ -20,6 +20,7 @@ from fusion.camera import (
     PinholeCamera,
     camera_increment,
     camera_log_ratio,
+    evidence_weight,
     project_points,
     unscented_pixel_gaussians,
 )
@@ -62,6 +63,7 @@ __all__ = [
     "SpreadModel",
     "camera_increment",
     "camera_log_ratio",
+    "evidence_weight",
     "extract_alarms",
     "fire_sensor_increment",
     "fire_sensor_log_ratio",

@@ -41,6 +41,18 @@ Since ``rho(1) - rho(0) = (P_D - P_F) / (P_F (1 - P_F))`` and ``1 - rho(0) = (P_
 uncertain fire raises the cells its pixels may come from instead of lowering them. The two
 models agree when the pose is certain and the cell covers whole pixels (``f_i`` in {0, 1}).
 
+**Correlated frames (the tempered likelihood).** Eq. (4) takes readings at different instants
+as independent. Successive frames of one camera are not: the view, the smoke in front of the
+flames and the segmenter's misses persist for seconds. Measured on ``aerial_burn`` (seed 0,
+5 Hz visual frames, the log ratio at the piles' cells over each confirmer view), the
+autocorrelation of the per-frame log ratio falls to 0.6-0.75 at one frame and reaches 0 after
+15-20 frames: an integrated autocorrelation time ``tau_int = dt (1 + 2 sum_k rho_k)`` of
+2.4-3.5 s, so N frames carry the evidence of about ``N dt / tau_int`` independent ones (the
+effective sample size of a correlated series). :attr:`CameraSensorModel.evidence_weight`
+multiplies each frame's log ratio by ``w = dt / tau_int`` (:func:`evidence_weight`): the
+power (tempered) likelihood ``p(S | h)^w``, which adds up to the evidence of the effective
+number of frames. ``w = 1`` (the default) is eq. (4) as written, bit for bit.
+
 Frames are independent evidence in the grid (eq. 4); the pose *errors* of successive frames
 are not (a navigation bias lasts for many frames). Under ``"marginal"`` a bias shifts every
 frame's evidence the same way, so repeated frames pile evidence on the cells around the fire
@@ -185,6 +197,8 @@ class CameraSensorModel:
         likelihood: ``"marginal"`` (eq. 7: the expected per-pixel likelihood ratio) or
             ``"paper"`` (eq. 15 as written: the ratio of expected likelihoods); see the module
             docstring.
+        evidence_weight: ``w`` in (0, 1], the power each frame's likelihood is raised to (its
+            log ratio times ``w``; :func:`evidence_weight`); 1 is eq. (4)'s independence.
     """
 
     p_d: float = 0.90
@@ -195,11 +209,16 @@ class CameraSensorModel:
     epsilon: float = TABLE_1_EPSILON
     near_m: float = 0.5
     likelihood: str = "paper"
+    evidence_weight: float = 1.0
 
     def __post_init__(self) -> None:
         validate_detector(
             "camera_model", self.p_d, self.p_f, self.p_edge, self.taper_exponent, self.epsilon
         )
+        if positive("camera_model.evidence_weight", self.evidence_weight) > 1.0:
+            raise FusionInputError(
+                f"camera_model.evidence_weight: must be <= 1, got {self.evidence_weight!r}"
+            )
         positive("camera_model.range_m", self.range_m)
         positive("camera_model.near_m", self.near_m)
         if self.likelihood not in CAMERA_LIKELIHOODS:
@@ -228,8 +247,8 @@ def camera_log_ratio(
     """Log likelihood ratio of cells (N,) from their Gaussian-weighted fire fraction ``f``.
 
     ``model.likelihood`` chooses eq. (7)'s marginal or eq. (15) as written (module
-    docstring); both read the same ``f``. Computed in float32, the precision in which
-    increments are stored.
+    docstring); both read the same ``f``, and both are tempered by ``model.evidence_weight``.
+    Computed in float32, the precision in which increments are stored.
     """
     p_d, p_f = model.detection_probabilities(distance_m)
     f = np.asarray(fire_fraction, dtype=np.float32)
@@ -238,14 +257,30 @@ def camera_log_ratio(
         rho0 = (1.0 - p_d) / (1.0 - p_f)
         ratio = (p_d / p_f - rho0) * f
         ratio += rho0
-        return np.log(ratio, out=ratio)
-    # eq. (15): p f + (1 - p) (1 - f) = (1 - p) + (2 p - 1) f, under h and under ~h
-    like_h = (2.0 * p_d - 1.0) * f
-    like_h += 1.0 - p_d
-    like_nh = (2.0 * p_f - 1.0) * f
-    like_nh += 1.0 - p_f
-    like_h /= like_nh
-    return np.log(like_h, out=like_h)
+        out = np.log(ratio, out=ratio)
+    else:
+        # eq. (15): p f + (1 - p) (1 - f) = (1 - p) + (2 p - 1) f, under h and under ~h
+        like_h = (2.0 * p_d - 1.0) * f
+        like_h += 1.0 - p_d
+        like_nh = (2.0 * p_f - 1.0) * f
+        like_nh += 1.0 - p_f
+        like_h /= like_nh
+        out = np.log(like_h, out=like_h)
+    if model.evidence_weight != 1.0:  # the tempered likelihood p(S | h)^w (module docstring)
+        out *= np.float32(model.evidence_weight)
+    return out
+
+
+def evidence_weight(frame_interval_s: float, correlation_time_s: float) -> float:
+    """``w = dt / tau_int``, at most 1: the tempered likelihood's power (module docstring).
+
+    A camera whose frames come ``frame_interval_s`` apart and whose per-frame evidence has an
+    integrated autocorrelation time ``correlation_time_s`` (0: independent frames) carries
+    the evidence of ``dt / tau_int`` independent frames per frame.
+    """
+    dt = positive("frame_interval_s", frame_interval_s)
+    tau = positive("correlation_time_s", correlation_time_s, allow_zero=True)
+    return 1.0 if tau <= dt else dt / tau
 
 
 def cell_extent_sqrt(

@@ -49,7 +49,14 @@ from typing import Any
 import cv2
 import numpy as np
 
-from fusion import CameraReading, FireSensorReading, GridGeometry, PinholeCamera, Pose
+from fusion import (
+    CameraReading,
+    FireSensorReading,
+    GridGeometry,
+    PinholeCamera,
+    Pose,
+    evidence_weight,
+)
 from scenarios.plugins import (
     Fuser,
     GridFuser,
@@ -429,8 +436,15 @@ def make_plugins(
         if s.fuser.calibration
         else uv.max_range_m,
     )
+    confirmer = s.vehicle("confirmer")
+    sensors = confirmer.sensors if confirmer is not None else None
     for cam in ("ir", "visual"):  # the camera likelihood the scenario's fuser uses
-        models[cam] = dataclasses.replace(models[cam], likelihood=s.fuser.camera_likelihood)
+        spec = getattr(sensors, cam, None)
+        tau = getattr(s.fuser, f"{cam}_correlation_s")
+        w = evidence_weight(1.0 / spec.rate_hz, tau) if spec is not None else 1.0
+        models[cam] = dataclasses.replace(
+            models[cam], likelihood=s.fuser.camera_likelihood, evidence_weight=w
+        )
     _, fus_cls = plugin_classes(s, None, fuser)
     seg = make_segmenter(s, segmenter)
     rng = rng if rng is not None else np.random.default_rng([s.seed, 5])

@@ -103,6 +103,8 @@ LIMITS: tuple[tuple[str, float | None, float, str], ...] = (
     ("fuser.confirm_evaluations", None, 1_000, "work-size limit"),
     ("fuser.gate_m", None, 2_000.0, "the world's size"),
     ("fuser.uv_pose_samples", None, 10_000, "work-size limit (samples per UV reading)"),
+    ("fuser.ir_correlation_s", None, 3_600.0, "an hour: longer than any mission's view"),
+    ("fuser.visual_correlation_s", None, 3_600.0, "an hour: longer than any mission's view"),
 )
 """``(field path, lower bound or None, upper bound, why)`` for every bounded number."""
 
@@ -403,6 +405,11 @@ class FuserSpec:
             the DEM hides from the camera (:func:`fusion.terrain_visibility`).
         camera_likelihood: ``paper`` (eq. 15 as written, the default) or ``marginal`` (eq.
             7's expectation of the per-pixel likelihood ratio); :mod:`fusion.camera` says why.
+        ir_correlation_s: integrated autocorrelation time of the IR frames' evidence, seconds;
+            each frame's log ratio is weighted by ``frame interval / it`` (at most 1), the
+            tempered likelihood of :mod:`fusion.camera`. 0 (the default): independent frames,
+            eq. (4) as written.
+        visual_correlation_s: the same for the visual frames.
         calibration: a ``calibration.json`` whose measured rates the fuser uses instead of
             Table 1 (relative to the scenario file); None: Table 1.
         fuser: import path ``package.module:Name`` of the fuser (None: firebench's grid).
@@ -420,6 +427,8 @@ class FuserSpec:
     uv_pose_samples: int = 0
     terrain_occlusion: bool = True
     camera_likelihood: Literal["paper", "marginal"] = "paper"
+    ir_correlation_s: float = 0.0
+    visual_correlation_s: float = 0.0
     calibration: str | None = None
     fuser: str | None = None
     segmenter: str | None = None
@@ -897,6 +906,8 @@ def validate(s: Scenario, where: _Where) -> None:
     _positive(uw.at("gate_m"), u.gate_m, allow_zero=True)
     if u.uv_pose_samples < 0:
         raise uw.at("uv_pose_samples").error(f"must be >= 0, got {u.uv_pose_samples}")
+    for name in ("ir_correlation_s", "visual_correlation_s"):
+        _positive(uw.at(name), getattr(u, name), allow_zero=True)
     if u.spread is not None:
         _positive(uw.at("spread").at("rate_of_spread_m_s"), u.spread.rate_of_spread_m_s)
     if u.calibration is not None and (why := file_problem(resolve(s, u.calibration))):

@@ -28,6 +28,7 @@ from fusion.camera import (
     camera_increment,
     camera_log_ratio,
     cell_extent_sqrt,
+    evidence_weight,
 )
 from fusion.image_expectation import GaussianImageExpectation
 from fusion.reference import camera_fire_fraction_monte_carlo
@@ -385,6 +386,53 @@ def test_evidence_thresholds_are_f_over_pf_and_one_half(p_d, p_f):
     assert np.array_equal((marginal > 0)[away], (f > p_f)[away])
     away = np.abs(f - 0.5) > 1e-3
     assert np.array_equal((paper > 0)[away], (f > 0.5)[away])
+
+
+@pytest.mark.parametrize("likelihood", CAMERA_LIKELIHOODS)
+def test_tempered_likelihood_is_the_power_of_the_frame_likelihood(likelihood):
+    """``evidence_weight = w``: the log ratio of ``p(S|h)^w / p(S|~h)^w``, scalar formulas."""
+    f = np.linspace(0.0, 1.0, 101)
+    d = np.full(f.shape, 1.0)  # no range taper
+    one = CameraSensorModel(p_d=0.9, p_f=0.03, likelihood=likelihood)
+    assert one.evidence_weight == 1.0
+    for w in (1.0, 0.5, 0.0625):
+        got = camera_log_ratio(replace(one, evidence_weight=w), f, d)
+        if likelihood == "marginal":
+            ref = [w * math.log(x * 0.9 / 0.03 + (1 - x) * 0.1 / 0.97) for x in f]
+        else:
+            ref = [
+                math.log((0.9 * x + 0.1 * (1 - x)) ** w / (0.03 * x + 0.97 * (1 - x)) ** w)
+                for x in f
+            ]
+        np.testing.assert_allclose(got, ref, rtol=2e-6, atol=2e-6)
+    # w = 1 is eq. (4) as written, bit for bit
+    assert np.array_equal(
+        camera_log_ratio(replace(one, evidence_weight=1.0), f, d), camera_log_ratio(one, f, d)
+    )
+
+
+def test_tempered_frames_add_up_to_the_effective_number_of_frames():
+    """N frames at weight dt / tau add the evidence of N dt / tau independent frames."""
+    assert evidence_weight(0.2, 3.0) == pytest.approx(0.2 / 3.0)
+    assert evidence_weight(1.0, 0.0) == 1.0  # independent frames
+    assert evidence_weight(1.0, 0.5) == 1.0  # frames farther apart than the correlation
+    model = replace(VISUAL_CAMERA, evidence_weight=evidence_weight(0.2, 3.0))
+    d = np.array([40.0])
+    fifteen = 15 * float(camera_log_ratio(model, np.array([1.0]), d)[0])
+    one = float(camera_log_ratio(VISUAL_CAMERA, np.array([1.0]), d)[0])
+    assert fifteen == pytest.approx(one, rel=1e-5)  # 3 s of 5 Hz frames = one look
+
+
+@pytest.mark.parametrize("w", [0.0, -0.1, 1.5, float("nan"), "x"])
+def test_bad_evidence_weight_names_the_field(w):
+    with pytest.raises(FusionInputError, match="evidence_weight"):
+        CameraSensorModel(evidence_weight=w)
+
+
+@pytest.mark.parametrize("args", [(0.0, 1.0), (0.2, -1.0), (float("inf"), 1.0)])
+def test_bad_evidence_weight_arguments(args):
+    with pytest.raises(FusionInputError, match=r"frame_interval_s|correlation_time_s"):
+        evidence_weight(*args)
 
 
 @pytest.mark.parametrize("likelihood", CAMERA_LIKELIHOODS)

@@ -72,6 +72,19 @@ def test_make_plugins_builds_the_named_classes_with_the_scenario_models():
     )
 
 
+def test_frame_correlation_weights_each_camera_by_its_frame_interval():
+    """``fuser.visual_correlation_s``: 5 Hz frames over 3 s weigh 0.2 / 3 each; IR stays 1."""
+    s = prepare("aerial_burn", quick=True)
+    geo = GridGeometry.flat((100.0, 100.0), 1.0, (20, 30))
+    assert s.fuser.visual_correlation_s == 3.0 and s.fuser.ir_correlation_s == 0.0
+    _, _, models = make_plugins(s, geo)
+    assert s.vehicle("confirmer").sensors.visual.rate_hz == 5.0
+    assert models["visual"].evidence_weight == pytest.approx(0.2 / 3.0)
+    assert models["ir"].evidence_weight == 1.0
+    _, _, models = make_plugins(prepare("tower_watch", quick=True), geo)
+    assert models["visual"].evidence_weight == models["ir"].evidence_weight == 1.0
+
+
 def test_grid_fuser_leaves_cells_behind_a_ridge_alone():
     """A camera low in front of a 10 m wall sees an empty image: the cells before the wall lose
     probability, the cells behind it keep their prior with terrain occlusion on (and lose it

@@ -56,6 +56,11 @@ def test_quick_overrides_merge_into_the_file():
             "marginal",
         ),
         (
+            lambda d: d["fuser"].update(visual_correlation_s=-1.0),
+            "fuser.visual_correlation_s",
+            ">= 0",
+        ),
+        (
             lambda d: d["mission"].update(search_area_m=[0, 500, 0, 100]),
             "mission.search_area_m",
             "leaves the world",
