@@ -40,14 +40,16 @@ mission:
   altitude_agl_m: 30
   speed_m_s: 8
   dispatch: {policy: nearest, orbit_radius_m: 30, orbit_altitude_m: 60, orbit_speed_m_s: 6, turns: 0.4, monitor: false}
-# The 5 Hz visual frames are not independent evidence: from one orbit the smoke blown towards
-# the camera hides the piles' flames for seconds, and the per-frame log ratio at the piles'
-# cells stays correlated over an integrated autocorrelation time of 2.4 s (hand pile) and
-# 3.5 s (machine pile), measured at seed 0 (README, "aerial_burn in full mode"). Taken as
-# independent, 4 s of smoke-hidden frames erased a confirmed alarm; the fuser weights each
-# frame by 0.2 s / 3 s (the tempered likelihood, fusion.camera). The IR frames (1 Hz) keep
-# eq. (4)'s independence: their correlation is not measured yet.
-fuser: {resolution_m: 1.0, prior: 0.01, alarm_period_s: 5.0, visual_correlation_s: 3.0}
+# Successive camera frames are not independent evidence (eq. 4 takes them as such): from one
+# orbit the smoke blown towards the camera hides the piles' flames for seconds, and the
+# per-frame log ratio at the fires' cells stays correlated. `firebench correlation
+# aerial_burn --seeds 1:4 --min-frames 20` measures integrated autocorrelation times of
+# 3.3 s for the 5 Hz visual frames and 2.7 s for the 1 Hz IR frames (seed 0, the diagnosis
+# in README: 2.0-3.5 s and 2.2 s). Taken as independent, 4 s of smoke-hidden visual frames
+# erased a confirmed alarm; the fuser weights each frame by its interval over these times
+# (the tempered likelihood, fusion.camera).
+fuser:
+  {resolution_m: 1.0, prior: 0.01, alarm_period_s: 5.0, visual_correlation_s: 3.3, ir_correlation_s: 2.7}
 expect:
   detection.true_alarms_confirmed: [1, null]
   detection.false_alarms_confirmed: [0, 0]

@@ -263,6 +263,44 @@ def _verify(args: argparse.Namespace) -> int:
     return _campaign_exit([x for r in results for x in r["runs"] if not x["ok"]], verdict)
 
 
+def _correlation(args: argparse.Namespace) -> int:
+    from scenarios.correlation import measure_correlation
+    from scenarios.output import claim_output, write_json
+    from scenarios.runner import prepare
+    from scenarios.sweep import parse_seeds
+
+    seeds = parse_seeds(args.seeds)
+    s = prepare(args.scenario, quick=args.quick)
+    with claim_output(args.out, "correlation") as claim:
+        result = measure_correlation(
+            s,
+            seeds,
+            min_frames=args.min_frames,
+            progress=lambda seed: print(f"seed {seed} flown", file=sys.stderr, flush=True),
+        )
+        result["quick"] = bool(args.quick)
+        write_json(claim.staging / "correlation.json", result)
+        target = claim.publish()
+    print(f"{s.name}: seeds {args.seeds} ({'quick' if args.quick else 'full'} mode)")
+    for cam, c in result["cameras"].items():
+        if "tau_int_s" not in c:
+            print(f"  {cam}: no series of {args.min_frames} frames or more")
+            continue
+        q = c["per_series_tau_int_s"]
+        spread = (
+            f", per series {q['p25']:.2f}-{q['median']:.2f}-{q['p75']:.2f} s (quartiles)"
+            if q["n"]
+            else ""
+        )
+        print(
+            f"  {cam}: tau_int {c['tau_int_s']:.2f} s ({c['tau_int_frames']:.1f} frames at "
+            f"{c['rate_hz']:g} Hz; window {c['window_frames']}; {c['series']} series, "
+            f"{c['frames']} frames{spread}); evidence weight {c['evidence_weight']:.4f}"
+        )
+    print(f"wrote {target / 'correlation.json'}")
+    return EXIT_OK
+
+
 def _realcheck(args: argparse.Namespace) -> int:
     from scenarios.output import claim_output
     from scenarios.realcheck import format_value as fmt
@@ -573,6 +611,29 @@ def build_parser() -> argparse.ArgumentParser:
         "several are named; default: out/verify)",
     )
     ver.set_defaults(func=_verify)
+    co = sub.add_parser(
+        "correlation",
+        help="measure how correlated each camera's successive frames are as evidence (the "
+        "integrated autocorrelation time that fuser.<camera>_correlation_s takes)",
+        description="Flies the scenario at each seed and, for every camera frame the "
+        "confirmer sends, evaluates its untempered log likelihood ratio at each fire's "
+        "cell; pools the series of consecutive frames of each view and estimates their "
+        "integrated autocorrelation time with Sokal's automatic window "
+        "(scenarios/correlation.py). Seeds run one after another.",
+    )
+    co.add_argument("scenario", help="a bundled scenario name or a YAML file")
+    co.add_argument("--seeds", default="1:4", help="START:STOP or a comma list (default: 1:4)")
+    co.add_argument("--quick", action="store_true", help="the scenario's quick mode")
+    co.add_argument(
+        "--min-frames",
+        type=_number_in(int, 2, 100_000),
+        default=40,
+        help="shortest series kept, frames (default 40)",
+    )
+    co.add_argument(
+        "--out", default="out/correlation", help="output folder (default out/correlation)"
+    )
+    co.set_defaults(func=_correlation)
     rc = sub.add_parser(
         "realcheck",
         help="sim-to-real check: one segmenter on labelled real footage and on a scenario's "

@@ -481,6 +481,7 @@ def run_mission(
     dataset: bool = False,
     snapshot_times_s: tuple[float, ...] = (),
     media: bool = True,
+    camera_observer: Callable[[int, CameraReading], None] | None = None,
 ) -> MissionLog:
     """Fly the scenario (module docstring); returns the :class:`MissionLog` to score.
 
@@ -494,9 +495,12 @@ def run_mission(
             confirmation or discard, and the end).
         media: record the video frames and sample sensor frames a report draws (off for
             runs that only score: regressions, sweeps).
+        camera_observer: called with (view number, reading) for every camera reading the
+            confirmer sends (``scenarios.correlation`` reads the frames' evidence with it).
     """
     wall0 = time.perf_counter()
     mission = _Mission(s, segmenter, fuser, dataset, media)
+    mission.camera_observer = camera_observer
     try:
         mission.run(progress, snapshot_times_s)
     finally:
@@ -526,6 +530,7 @@ class _Mission:
             f.fire_id: tuple(float(v) for v in f.centre_xy_m) for f in self.world.config.fires
         }
         self.view = 0  # which confirmer view (a new one at every dispatch: the segmenter reset)
+        self.camera_observer: Callable[[int, CameraReading], None] | None = None
         self.dataset = dataset
         self.media = media  # video frames and sample frames for a report
         # streams: network, UV tube, IR camera, visual camera (the navigation errors are drawn
@@ -769,6 +774,8 @@ class _Mission:
                     self.models[cam],
                     source=f"{conf.name}/{cam}",
                 )
+                if self.camera_observer is not None:
+                    self.camera_observer(self.view, msg)
                 self.net.send(t, msg)
             self.last_display = display
             spaced = not log.frames or t - log.frames[-1]["time_s"] >= _SNAPSHOT_SPACING_S

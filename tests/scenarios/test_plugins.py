@@ -73,14 +73,16 @@ def test_make_plugins_builds_the_named_classes_with_the_scenario_models():
 
 
 def test_frame_correlation_weights_each_camera_by_its_frame_interval():
-    """``fuser.visual_correlation_s``: 5 Hz frames over 3 s weigh 0.2 / 3 each; IR stays 1."""
+    """``fuser.<camera>_correlation_s``: 5 Hz frames over 3.3 s weigh 0.2 / 3.3 each, 1 Hz IR
+    frames over 2.7 s 1 / 2.7; a scenario without them keeps independent frames (1)."""
     s = prepare("aerial_burn", quick=True)
     geo = GridGeometry.flat((100.0, 100.0), 1.0, (20, 30))
-    assert s.fuser.visual_correlation_s == 3.0 and s.fuser.ir_correlation_s == 0.0
+    assert s.fuser.visual_correlation_s == 3.3 and s.fuser.ir_correlation_s == 2.7
     _, _, models = make_plugins(s, geo)
     assert s.vehicle("confirmer").sensors.visual.rate_hz == 5.0
-    assert models["visual"].evidence_weight == pytest.approx(0.2 / 3.0)
-    assert models["ir"].evidence_weight == 1.0
+    assert s.vehicle("confirmer").sensors.ir.rate_hz == 1.0
+    assert models["visual"].evidence_weight == pytest.approx(0.2 / 3.3)
+    assert models["ir"].evidence_weight == pytest.approx(1.0 / 2.7)
     _, _, models = make_plugins(prepare("tower_watch", quick=True), geo)
     assert models["visual"].evidence_weight == models["ir"].evidence_weight == 1.0
 
