@@ -43,18 +43,19 @@ models agree when the pose is certain and the cell covers whole pixels (``f_i`` 
 
 **Correlated frames (the tempered likelihood).** Eq. (4) takes readings at different instants
 as independent. Successive frames of one camera are not: the view, the smoke in front of the
-flames and the segmenter's misses persist for seconds. Measured on ``aerial_burn`` (seed 0,
-5 Hz visual frames, the log ratio at the piles' cells over each confirmer view), the
-autocorrelation of the per-frame log ratio falls to 0.6-0.75 at one frame and reaches 0 after
-15-20 frames: an integrated autocorrelation time ``tau_int = dt (1 + 2 sum_k rho_k)`` of
-2.4-3.5 s, so N frames carry the evidence of about ``N dt / tau_int`` independent ones (the
-effective sample size of a correlated series). :attr:`CameraSensorModel.evidence_weight`
+flames and the segmenter's misses persist for seconds. Measured on ``aerial_burn``
+(``firebench correlation``, :mod:`scenarios.correlation`: the log ratio at the fires' cells
+over each confirmer view), the autocorrelation of the 5 Hz visual frames' log ratio is
+0.6-0.75 at one frame and reaches 0 after 15-20 frames: an integrated autocorrelation time
+``tau_int = dt (1 + 2 sum_k rho_k)`` of 3.3 s (2.7 s for the 1 Hz IR frames), so N frames
+carry the evidence of about ``N dt / tau_int`` independent ones (the effective sample size
+of a correlated series). :attr:`CameraSensorModel.evidence_weight`
 multiplies each frame's log ratio by ``w = dt / tau_int`` (:func:`evidence_weight`): the
 power (tempered) likelihood ``p(S | h)^w``, which adds up to the evidence of the effective
 number of frames. ``w = 1`` (the default) is eq. (4) as written, bit for bit.
 
-Frames are independent evidence in the grid (eq. 4); the pose *errors* of successive frames
-are not (a navigation bias lasts for many frames). Under ``"marginal"`` a bias shifts every
+At ``w = 1`` frames are independent evidence in the grid (eq. 4); the pose *errors* of
+successive frames are not (a navigation bias lasts for many frames). Under ``"marginal"`` a bias shifts every
 frame's evidence the same way, so repeated frames pile evidence on the cells around the fire
 that the bias points to, and its spread over the pose uncertainty adds up frame after frame
 where a single pose would not. Measured over 20 seeds of each bundled scenario (README):

@@ -95,17 +95,17 @@ def integrated_autocorrelation_time(
     )
 
 
-def fire_cells(s, geometry) -> dict[str, tuple[int, int]]:
-    """Grid (row, column) of each fire's ignition point inside the grid."""
+def fire_cells(world, geometry) -> dict[str, tuple[int, int]]:
+    """Grid (row, column) of each fire's ignition point (as the world placed it) in the grid."""
     x0, y0 = geometry.origin_m
     res = geometry.resolution_m
     ny, nx = geometry.shape
     out = {}
-    for f in s.world.fires:
-        col = math.floor((f.position_m[0] - x0) / res)
-        row = math.floor((f.position_m[1] - y0) / res)
+    for f in world.config.fires:
+        col = math.floor((f.centre_xy_m[0] - x0) / res)
+        row = math.floor((f.centre_xy_m[1] - y0) / res)
         if 0 <= row < ny and 0 <= col < nx:
-            out[f.id] = (row, col)
+            out[f.fire_id] = (row, col)
     return out
 
 
@@ -164,10 +164,12 @@ def measure_correlation(
 ) -> dict[str, Any]:
     """Fly ``s`` at each seed and measure each camera's ``tau_int`` (module docstring).
 
-    Returns ``correlation.json``'s content: ``scenario``, ``seeds``, ``quick`` and, per
-    camera the confirmer carries, ``rate_hz``, ``frame_interval_s``, ``series``, ``frames``,
-    ``tau_int_frames``, ``tau_int_s``, ``window_frames``, ``evidence_weight`` and the per-series
-    ``tau_int_s`` quartiles (null where a series is too short for its own window).
+    Returns ``correlation.json``'s content but ``quick`` (the command adds it):
+    ``scenario``, ``seeds``, ``min_frames`` and ``cameras``, per camera the confirmer carries
+    ``rate_hz``, ``frame_interval_s``, ``series``, ``frames`` and, when it has series,
+    ``tau_int_frames``, ``tau_int_s``, ``window_frames``, ``evidence_weight`` and
+    ``per_series_tau_int_s``: the quartiles over the series long enough for a window of
+    their own (``n`` of them; null when none is).
     """
     from scenarios.mission import build_scenario_world, grid_geometry, run_mission
 
@@ -184,8 +186,9 @@ def measure_correlation(
     recorders = []
     for seed in seeds:
         run = dataclasses.replace(s, seed=int(seed))
-        geometry = grid_geometry(run, build_scenario_world(run))
-        rec = EvidenceRecorder(geometry, fire_cells(run, geometry))
+        world = build_scenario_world(run)  # the fires' cells (the mission builds its own)
+        geometry = grid_geometry(run, world)
+        rec = EvidenceRecorder(geometry, fire_cells(world, geometry))
         run_mission(run, media=False, camera_observer=rec)
         recorders.append(rec)
         if progress is not None:
