@@ -53,22 +53,25 @@ fuser:
 expect:
   detection.true_alarms_confirmed: [1, null]
   detection.false_alarms_confirmed: [0, 0]
-# Claims at the rates 20 quick seeds show (README). Not every fire is confirmed in every seed:
-# the confirmer's wide views from one alarm show the other fires 50-90 m away, where the
-# flicker-gated segmenter misses the small pile in frame after frame, and the grid, taking
-# the 5 Hz frames as independent, erases its alarm (an open defect, stated as its rate).
+# Claims at the rates that 30 full and 20 quick seeds demonstrate together (README, at
+# cf66f5f: every fire confirmed in 27/30 and 19/20, at least one in 30/30 and 20/20, no false
+# alarm confirmed, NEES within its band in every run). Not every fire is confirmed in every
+# seed: in full seeds 4 and 16 the confirmer's own orbit over the 2.5 m hand pile clears its
+# alarm (its image is about 20 px across, the pose uncertainty spreads each cell's pixel over
+# about 8 px, and the `paper` likelihood gains only where more than half of it is fire);
+# in quick seed 11 the creeping surface fire's alarm is raised three times and cleared.
 claims:
   - name: every fire is confirmed
     when: {detection.missed_fires: [0, 0]}
-    at_least: 0.55
+    at_least: 0.74
   - name: at least one fire is confirmed
     when: {detection.true_alarms_confirmed: [1, null]}
-    at_least: 0.8
+    at_least: 0.83
   - name: a false alarm is confirmed
     when: {detection.false_alarms_confirmed: [1, null]}
-    at_most: 0.25
+    at_most: 0.17
   - name: the confirmed alarms' covariance is consistent (NEES within the chi2(2) 99 % point)
     when: {consistency.nees_mean: [null, 9.21]}
-    at_least: 0.6
+    at_least: 0.83
 quick:
   mission: {search_area_m: [160, 245, 170, 240]}
