@@ -7,7 +7,8 @@ visual frames and ray-cast for the UV detector, the frames segmented, the readin
 a simulated network to the grid fuser, the alarms dispatching the confirmer. The run is
 scored against the world's ground truth (:mod:`scenarios.scoring`) and reported
 (:mod:`scenarios.report`); :mod:`scenarios.sweep` and :mod:`scenarios.verify` run many seeds
-on Dask, the second checking the scenario's claims over seeds. :mod:`scenarios.fusion_demo`
+on Dask, the second checking the scenario's claims over seeds; :mod:`scenarios.correlation`
+measures how correlated the cameras' successive frames are as evidence. :mod:`scenarios.fusion_demo`
 is the paper's mission on synthetic readings (no rendering), for the fuser alone.
 """
 
