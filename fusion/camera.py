@@ -51,20 +51,21 @@ over each confirmer view), the autocorrelation of the 5 Hz visual frames' log ra
 carry the evidence of about ``N dt / tau_int`` independent ones (the effective sample size
 of a correlated series). :attr:`CameraSensorModel.evidence_weight` multiplies each frame's
 log ratio by ``w = dt / tau_int`` (:func:`evidence_weight`): the power (tempered) likelihood
-``p(S | h)^w``, which adds up to the evidence of the effective number of frames. ``w = 1`` (the default) is eq. (4) as written, bit for bit.
+``p(S | h)^w``, which adds up to the evidence of the effective number of frames. ``w = 1``
+(the default) is eq. (4) as written, bit for bit.
 
 At ``w = 1`` frames are independent evidence in the grid (eq. 4); the pose *errors* of
 successive frames are not (a navigation bias lasts for many frames). Under ``"marginal"`` a
 bias shifts every frame's evidence the same way, so repeated frames pile evidence on the cells
 around the fire that the bias points to, and its spread over the pose uncertainty adds up
 frame after frame where a single pose would not. Measured over 20 seeds of each bundled
-scenario (README): both models confirm the same fires, but under ``"marginal"`` the confirmed
-region of the 2 m shrub of ``paper_field_test`` grows to 27 cells (7 under ``"paper"``), 58 % of its mass
-more than 2 m from the fire, the final error is no smaller and the NEES falls to 0.4-0.7
-(an overstated covariance), while ``"paper"`` keeps it inside the chi-square band. That is
-why ``"paper"`` is the default; ``"marginal"`` is the exact eq. (7) for readers whose pose
-errors are independent from frame to frame, and the one that sees fires smaller than the
-pose uncertainty (:func:`camera_log_ratio`, tests).
+scenario (README): both models confirm the same fires, but under ``"marginal"`` the
+confirmed region of the 2 m shrub of ``paper_field_test`` grows to 27 cells (7 under
+``"paper"``), 58 % of its mass more than 2 m from the fire, the final error is no smaller
+and the NEES falls to 0.4-0.7 (an overstated covariance), while ``"paper"`` keeps it inside
+the chi-square band. That is why ``"paper"`` is the default; ``"marginal"`` is the exact
+eq. (7) for readers whose pose errors are independent from frame to frame, and the one that
+sees fires smaller than the pose uncertainty (:func:`camera_log_ratio`, tests).
 
 For cameras the weighting functions of eqs. (8)-(9) depend on the distance ``d`` only:
 ``P_D(d) = P_edge + c(d) (P_D - P_edge)`` with ``c(d) = 1 - (d / range)^(2k)`` clipped to
