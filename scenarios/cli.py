@@ -283,6 +283,9 @@ def _correlation(args: argparse.Namespace) -> int:
         target = claim.publish()
     print(f"{s.name}: seeds {args.seeds} ({'quick' if args.quick else 'full'} mode)")
     for cam, c in result["cameras"].items():
+        if "unmeasured" in c:
+            print(f"  {cam}: not measured: {c['unmeasured']}")
+            continue
         if "tau_int_s" not in c:
             print(f"  {cam}: no series of {args.min_frames} frames or more")
             continue

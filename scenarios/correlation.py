@@ -169,7 +169,8 @@ def measure_correlation(
     ``rate_hz``, ``frame_interval_s``, ``series``, ``frames`` and, when it has series,
     ``tau_int_frames``, ``tau_int_s``, ``window_frames``, ``evidence_weight`` and
     ``per_series_tau_int_s``: the quartiles over the series long enough for a window of
-    their own (``n`` of them; null when none is).
+    their own (``n`` of them; null when none is); ``unmeasured`` instead says why series too
+    short for the window could not be measured (longer views, or more seeds, are needed).
     """
     from scenarios.mission import build_scenario_world, grid_geometry, run_mission
 
@@ -204,7 +205,12 @@ def measure_correlation(
             "frames": int(sum(x.size for x in series)),
         }
         if series:
-            tau, window = integrated_autocorrelation_time(series)
+            try:
+                tau, window = integrated_autocorrelation_time(series)
+            except ScenarioError as exc:  # this camera's series cannot be measured; the others may
+                entry["unmeasured"] = str(exc)
+                cameras[cam] = entry
+                continue
             own = []
             for x in series:
                 try:

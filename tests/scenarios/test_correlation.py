@@ -96,3 +96,27 @@ def test_a_scenario_without_a_camera_is_refused_before_flying():
         measure_correlation(no_confirmer, [0])
     with pytest.raises(ScenarioError, match="min-frames"):
         measure_correlation(s, [0], min_frames=1)
+
+
+def test_a_camera_whose_series_are_too_short_is_reported_the_others_measured(monkeypatch):
+    """One camera's unmeasurable series (a ramp) do not cost the other camera its figure."""
+    import types
+
+    import scenarios.mission as mission
+
+    s = prepare("tower_watch", quick=True)
+    world = types.SimpleNamespace(config=types.SimpleNamespace(fires=()))
+    geometry = types.SimpleNamespace(origin_m=(0.0, 0.0), resolution_m=1.0, shape=(10, 10))
+    monkeypatch.setattr(mission, "build_scenario_world", lambda run: world)
+    monkeypatch.setattr(mission, "grid_geometry", lambda run, w: geometry)
+    monkeypatch.setattr(mission, "run_mission", lambda run, **kw: None)
+    noise = np.random.default_rng(4).standard_normal(2_000)
+
+    def series(self, camera, interval_s, min_frames):
+        return [np.arange(30.0)] if camera == "ir" else [noise]
+
+    monkeypatch.setattr(EvidenceRecorder, "series", series)
+    out = measure_correlation(s, [0], min_frames=20)
+    assert "too short" in out["cameras"]["ir"]["unmeasured"]
+    assert "tau_int_s" not in out["cameras"]["ir"]
+    assert out["cameras"]["visual"]["tau_int_frames"] == pytest.approx(1.0, abs=0.15)
