@@ -630,8 +630,8 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument(
         "--min-frames",
         type=_number_in(int, 2, 100_000),
-        default=40,
-        help="shortest series kept, frames (default 40)",
+        default=20,
+        help="shortest series kept, frames (default 20)",
     )
     co.add_argument(
         "--out", default="out/correlation", help="output folder (default out/correlation)"

@@ -159,7 +159,7 @@ def measure_correlation(
     s,
     seeds: Sequence[int],
     *,
-    min_frames: int = 40,
+    min_frames: int = 20,
     progress: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
     """Fly ``s`` at each seed and measure each camera's ``tau_int`` (module docstring).
