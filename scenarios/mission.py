@@ -499,8 +499,7 @@ def run_mission(
             confirmer sends (``scenarios.correlation`` reads the frames' evidence with it).
     """
     wall0 = time.perf_counter()
-    mission = _Mission(s, segmenter, fuser, dataset, media)
-    mission.camera_observer = camera_observer
+    mission = _Mission(s, segmenter, fuser, dataset, media, camera_observer)
     try:
         mission.run(progress, snapshot_times_s)
     finally:
@@ -515,7 +514,13 @@ class _Mission:
     """The state of one mission: world, fuser, network, the confirmer and what is recorded."""
 
     def __init__(
-        self, s: Scenario, segmenter: str | None, fuser: str | None, dataset: bool, media: bool
+        self,
+        s: Scenario,
+        segmenter: str | None,
+        fuser: str | None,
+        dataset: bool,
+        media: bool,
+        camera_observer: Callable[[int, CameraReading], None] | None = None,
     ):
         self.s = s
         plugin_classes(s, segmenter, fuser)  # a bad import path fails before the world builds
@@ -530,7 +535,7 @@ class _Mission:
             f.fire_id: tuple(float(v) for v in f.centre_xy_m) for f in self.world.config.fires
         }
         self.view = 0  # which confirmer view (a new one at every dispatch: the segmenter reset)
-        self.camera_observer: Callable[[int, CameraReading], None] | None = None
+        self.camera_observer = camera_observer
         self.dataset = dataset
         self.media = media  # video frames and sample frames for a report
         # streams: network, UV tube, IR camera, visual camera (the navigation errors are drawn
