@@ -2,14 +2,15 @@
 
 MuJoCo renders geometry; this module computes light. Per camera frame:
 
-1. **Passes.** One render gives the ground texture's albedo (the scene's lights set to a pure
-   ambient of 1, so each pixel shows its texture or material colour unlit) and depth; a second
-   gives each pixel's geom id. Flames, embers and smoke are left out of both: the flame is a
-   volume here (:mod:`scenes.flame_field`), so each pixel names the surface behind it.
+1. **One pass.** One MuJoCo render gives each pixel's geom id and depth. Flames, embers and
+   smoke are left out of it: the flame is a volume here (:mod:`scenes.flame_field`), so each
+   pixel names the surface behind it.
 2. **Surfaces.** Back-projected through the true camera pose, each pixel has a world point, a
    normal (the DEM's on terrain, the depth's screen-space normal elsewhere) and a linear
-   albedo: the ground texture's (built as ``sRGB(albedo * TEXTURE_EXPOSURE)`` by
-   :mod:`scenes.landcover`), or its material's measured reflectance (:data:`MEASURED_ALBEDO`).
+   albedo: on the ground, the ground texture's (built as ``sRGB(albedo * TEXTURE_EXPOSURE)``
+   by :mod:`scenes.landcover`) sampled at the world point from its pyramid at the level of
+   the pixel's footprint; elsewhere its material's measured reflectance
+   (:data:`MEASURED_ALBEDO`).
    Radiance, in the raw unit of :mod:`scenes.spectral` (a white Lambertian facing the sun
    reads 1)::
 
@@ -205,6 +206,7 @@ class RadianceRenderer:
         self._terrain_code = world_categories(world).index("terrain")
         self._normals = self._terrain_normals()
         self._shadow, self._shadow_geo = self._bake_sun_visibility()
+        self._ground, self._ground_geo, self._ground_texel_m = self._ground_pyramid()
         table = BlackbodyColourTable(response)
         lam = effective_wavelengths_nm(response, 1400.0)
         self._table = table
@@ -257,6 +259,62 @@ class RadianceRenderer:
             else:
                 out[g] = m.geom_rgba[g, :3]
         return out
+
+    def _ground_pyramid(self) -> tuple[list[np.ndarray], tuple[float, ...], float]:
+        """The ground texture as linear albedo, with its area-averaged pyramid.
+
+        Returns the levels (level 0: the texture, each next one half as large, as GL's mipmap
+        sizes), the span ``(x_min, y_max, width_m, height_m)`` (row 0 north, as MuJoCo maps it
+        onto the heightfield: :func:`scenes.landcover.heightfield_extent_m`) and level 0's
+        texel size, metres.
+        """
+        from scenes.landcover import heightfield_extent_m
+
+        m = self.world.model
+        t = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TEXTURE, "ground")
+        if t < 0:
+            raise ValueError("radiance: the world has no 'ground' texture")
+        h, w, c = int(m.tex_height[t]), int(m.tex_width[t]), int(m.tex_nchannel[t])
+        adr = int(m.tex_adr[t])
+        codes = np.asarray(m.tex_data[adr : adr + h * w * c]).reshape(h, w, c)[..., :3]
+        level = _SRGB_DECODE[codes] / np.float32(TEXTURE_EXPOSURE)
+        levels = [np.ascontiguousarray(level, dtype=np.float32)]
+        while max(levels[-1].shape[:2]) > 1:
+            lh, lw = levels[-1].shape[:2]
+            size = (max(1, lw // 2), max(1, lh // 2))
+            levels.append(cv2.resize(levels[-1], size, interpolation=cv2.INTER_AREA))
+        x_min, x_max, y_min, y_max = heightfield_extent_m(self.world.terrain)
+        texel = 0.5 * ((x_max - x_min) / w + (y_max - y_min) / h)
+        return levels, (x_min, y_max, x_max - x_min, y_max - y_min), texel
+
+    def _ground_albedo(self, p, dist, normals, dirs, fx_px: float) -> np.ndarray:
+        """(N, 3) ground albedo at world points seen at ``dist`` along ``dirs``.
+
+        The pyramid level matches the pixel's footprint on the ground: ``d / f`` across the
+        ray and ``d / (f cos i)`` along it, their geometric mean (GL's isotropic level would
+        take the larger and blur slanted views); adjacent levels blended linearly.
+        """
+        x0, y1, w_m, h_m = self._ground_geo
+        cos_i = np.maximum(np.abs(np.einsum("nc,nc->n", normals, dirs)), 0.05)
+        foot = dist / (fx_px * np.sqrt(cos_i))
+        top = len(self._ground) - 1
+        lod = np.clip(np.log2(foot / self._ground_texel_m), 0.0, top).astype(np.float32)
+        u = ((p[:, 0] - x0) / w_m).astype(np.float32)
+        v = ((y1 - p[:, 1]) / h_m).astype(np.float32)
+        lo = np.floor(lod).astype(np.intp)
+        out = np.zeros((p.shape[0], 3), np.float32)
+        for k in np.unique(lo):
+            sel = lo == k
+            a = self._level_sample(int(k), u[sel], v[sel])
+            b = self._level_sample(min(int(k) + 1, top), u[sel], v[sel])
+            frac = (lod[sel] - k)[:, None]
+            out[sel] = a + (b - a) * frac
+        return out
+
+    def _level_sample(self, k: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        level = self._ground[k]
+        lh, lw = level.shape[:2]
+        return _sample(level, u * lw - 0.5, v * lh - 0.5)
 
     def _terrain_normals(self) -> np.ndarray:
         ter = self.world.terrain
@@ -353,19 +411,13 @@ class RadianceRenderer:
             method: ``"gl"`` or ``"numpy"``; None: the renderer's own.
         """
         world = self.world
-        m = world.model
         k = world.camera_intrinsics(vehicle, camera)
         cam = world.camera_id(vehicle, camera)
-        saved = (m.light_ambient.copy(), m.light_diffuse.copy(), m.light_specular.copy())
-        m.light_ambient[:] = 1.0
-        m.light_diffuse[:] = 0.0
-        m.light_specular[:] = 0.0
-        try:
-            frame = renderer.render(
-                world.data, cam, rgb=True, depth=True, segmentation=True, hidden_geoms=self._hidden
-            )
-        finally:
-            m.light_ambient[:], m.light_diffuse[:], m.light_specular[:] = saved
+        # one MuJoCo pass: geom ids and depth (the ground's albedo is sampled at each
+        # pixel's world point, every other surface's is its geom's)
+        frame = renderer.render(
+            world.data, cam, rgb=False, depth=True, segmentation=True, hidden_geoms=self._hidden
+        )
         pose = world.sensor_pose_true(vehicle, camera)
         how = method or self.method
         if how == "gl":
@@ -404,17 +456,17 @@ class RadianceRenderer:
         g = gid.reshape(-1)[idx]
         cat = self._category[g]
         terrain = cat == self._terrain_code
-        # albedo: the ground texture (unlit render) or the geom's measured albedo
+        # albedo: the ground texture at the world point, or the geom's measured albedo
         albedo = self._albedo_lut[g].copy()
-        codes = frame.rgb.reshape(-1, 3)[idx[terrain]]
-        albedo[terrain] = _SRGB_DECODE[codes] / np.float32(TEXTURE_EXPOSURE)
-        # normals
         normals = _screen_normals(back=pos, points=p.reshape(-1, 3), idx=idx, shape=(h, w))
         vis = np.ones(idx.size, np.float32)
         if terrain.any():
             n_t, vis_t = self._ground_lookup(p[terrain, :2])
             normals[terrain] = n_t
             vis[terrain] = vis_t
+            albedo[terrain] = self._ground_albedo(
+                p[terrain], dist[terrain], n_t, d_s[terrain], k.fx_px
+            )
         # fire on the ground: char under the flames and behind the front, embers glowing
         emit = np.zeros((idx.size, 3), np.float32)
         if terrain.any():
@@ -538,6 +590,7 @@ class RadianceRenderer:
         cover = world.land_cover
         sh.texture("cover", "t_cover", np.asarray(cover.classes, np.uint8), static=True)
         sh.texture("sky", "t_sky", self._sky_table, static=True)
+        sh.texture("ground", "t_ground", self._ground, "mip", static=True)
         sh.texture("bb", "t_bb", self._table.values.astype(np.float32), "1d", static=True)
         fires = list(world.fires)
         n_f = len(fires)
@@ -630,7 +683,6 @@ class RadianceRenderer:
         sh.texture("puff", "t_puff", puff)
         sh.texture("burn", "t_burn", burn)
         # per frame
-        sh.texture("albedo", "t_albedo", frame.rgb, "unorm")
         depth = np.where(np.isfinite(frame.depth_m), frame.depth_m, 1e30).astype(np.float32)
         sh.texture("depth", "t_depth", depth, "nearest")
         sh.texture("gid", "t_gid", frame.geom_id.astype(np.int32))
@@ -642,7 +694,8 @@ class RadianceRenderer:
             "C": np.asarray(pos, dtype=np.float32),
             "K": (k.fx_px, k.fy_px, k.cx_px, k.cy_px),
             "terrain_code": self._terrain_code,
-            "tex_exposure": float(TEXTURE_EXPOSURE),
+            "ground_geo": self._ground_geo,
+            "ground_lod": (self._ground_texel_m, float(len(self._ground) - 1)),
             "inv_ccm": np.linalg.inv(self.response.colour_matrix).astype(np.float32),
             "ter_geo": ter_geo,
             "shade_geo": (x0s, y0s, sres, 0.0),

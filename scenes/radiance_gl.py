@@ -50,13 +50,13 @@ uniform mat3 R;
 uniform vec3 C;
 uniform vec4 K;
 
-uniform sampler2D t_albedo;  // the unlit render's 8-bit codes (decoded exactly below: the
-                             // texture unit's own sRGB decoding is approximate on llvmpipe)
+uniform sampler2D t_ground;  // the ground texture's linear albedo, an explicit pyramid
+uniform vec4 ground_geo;     // x_min, y_max, width (m), height (m) of the texture's span
+uniform vec2 ground_lod;     // level 0's texel (m), the last level
 uniform sampler2D t_depth;
 uniform isampler2D t_gid;
 uniform sampler2D t_geom;
 uniform int terrain_code;
-uniform float tex_exposure;
 uniform mat3 inv_ccm;
 
 uniform sampler2D t_terrain;
@@ -126,8 +126,17 @@ const float PATCHY = 0.5;
 const float SMOKE_TOP = 40.0;
 const float MIN_RISE = 0.5;
 
-float srgb_decode(float c) {
-    return c <= 0.04045 ? c / 12.92 : pow((c + 0.055) / 1.055, 2.4);
+vec3 ground_albedo_at(vec3 p, float dist, vec3 n, vec3 d) {
+    // the pyramid level of the pixel's footprint on the ground, levels blended linearly
+    float cos_i = max(abs(dot(n, d)), 0.05);
+    float foot = dist / (K.x * sqrt(cos_i));
+    float lod = clamp(log2(foot / ground_lod.x), 0.0, ground_lod.y);
+    vec2 uv = vec2((p.x - ground_geo.x) / ground_geo.z, (ground_geo.y - p.y) / ground_geo.w);
+    float l0 = floor(lod);
+    float l1 = min(l0 + 1.0, ground_lod.y);
+    vec3 a = textureLod(t_ground, uv, l0).rgb;
+    vec3 b = textureLod(t_ground, uv, l1).rgb;
+    return mix(a, b, lod - l0);
 }
 
 vec3 ray_dir(int x, int y) {
@@ -331,10 +340,6 @@ void main() {
         vec4 gi = texelFetch(t_geom, ivec2(g, 0), 0);
         bool terrain = int(gi.a + 0.5) == terrain_code;
         vec3 albedo = gi.rgb;
-        if (terrain) {
-            vec3 c = texelFetch(t_albedo, ivec2(x, y), 0).rgb;
-            albedo = vec3(srgb_decode(c.r), srgb_decode(c.g), srgb_decode(c.b)) / tex_exposure;
-        }
         vec3 n;
         if (!terrain) {
             // screen-space normal (one-sided at the image's edges; facing the camera if a
@@ -358,6 +363,7 @@ void main() {
             vec2 tc = ((p.xy - ter_geo.xy) / ter_geo.z) / tsz;
             vec4 tn = texture(t_terrain, tc);
             n = normalize(tn.xyz);
+            albedo = ground_albedo_at(p, length(p - C), n, d);
             vec2 ssz = vec2(textureSize(t_shade, 0));
             vec2 sc = ((p.xy - shade_geo.xy) / shade_geo.z) / ssz;
             vis = tn.w * texture(t_shade, sc).r;
@@ -594,6 +600,12 @@ class GLRadianceShader:
         target = self._target(kind)
         gl.glActiveTexture(gl.GL_TEXTURE0 + unit)
         gl.glBindTexture(target, self._textures[name])
+        if kind == "mip":  # a float32 (H, W, C) pyramid, level 0 first, filtered by hand
+            self._upload_mip(target, data)
+            self._samplers[sampler] = unit
+            if static:
+                self._static.add(name)
+            return
         a = np.ascontiguousarray(data)
         chans = 1 if a.ndim == (1 if kind == "1d" else 2 if kind != "3d" else 3) else a.shape[-1]
         if a.dtype == np.float32:
@@ -634,6 +646,25 @@ class GLRadianceShader:
         self._samplers[sampler] = unit
         if static:
             self._static.add(name)
+
+    @staticmethod
+    def _upload_mip(target: int, levels) -> None:
+        """Upload an explicit RGB float pyramid; the shader picks and blends levels itself."""
+        gl = _gl()
+        gl.glPixelStorei(gl.GL_UNPACK_ALIGNMENT, 1)
+        for i, level in enumerate(levels):
+            a = np.ascontiguousarray(level, dtype=np.float32)
+            gl.glTexImage2D(
+                target, i, gl.GL_RGB32F, a.shape[1], a.shape[0], 0, gl.GL_RGB, gl.GL_FLOAT,
+                a.ctypes.data_as(ctypes.c_void_p),
+            )  # fmt: skip
+        gl.glTexParameteri(target, gl.GL_TEXTURE_BASE_LEVEL, 0)
+        gl.glTexParameteri(target, gl.GL_TEXTURE_MAX_LEVEL, len(levels) - 1)
+        # within a level: bilinear (textureLod at an integer level reads that level alone)
+        gl.glTexParameteri(target, gl.GL_TEXTURE_MIN_FILTER, gl.GL_LINEAR_MIPMAP_NEAREST)
+        gl.glTexParameteri(target, gl.GL_TEXTURE_MAG_FILTER, gl.GL_LINEAR)
+        for axis in (gl.GL_TEXTURE_WRAP_S, gl.GL_TEXTURE_WRAP_T):
+            gl.glTexParameteri(target, axis, gl.GL_CLAMP_TO_EDGE)
 
     @staticmethod
     def _target(kind: str) -> int:

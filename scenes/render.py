@@ -239,7 +239,9 @@ class SceneRenderer:
             camera: camera name or id.
             rgb: return the colour image.
             depth: return metric depth along the optical axis.
-            segmentation: return the geom id of every pixel (a second, flat-shaded pass).
+            segmentation: return the geom id of every pixel (a flat-shaded pass). With
+                ``rgb=False`` and no ``segmentation_hidden_geoms`` the depth is read from this
+                pass, and the frame costs one render.
             hidden_geoms: (K,) geom ids left out of this frame (e.g. the vehicle's own body);
                 they are hidden by a zero geom alpha for the duration of the call.
             segmentation_hidden_geoms: (K,) geom ids left out of the segmentation pass only
@@ -264,7 +266,12 @@ class SceneRenderer:
         self._gl.make_current()
         self._update_scene(data, cam, hidden_geoms)
         out_rgb = out_depth = out_seg = None
-        if rgb or depth:
+        depth_in_seg = (
+            depth and segmentation and not rgb and not (
+                segmentation_hidden_geoms is not None and len(segmentation_hidden_geoms)
+            )
+        )  # fmt: skip
+        if rgb or (depth and not depth_in_seg):
             mujoco.mjr_render(self._rect, self._scene, self._mjr)
             mujoco.mjr_readPixels(
                 self._rgb if rgb else None, self._depth if depth else None, self._rect, self._mjr
@@ -282,7 +289,9 @@ class SceneRenderer:
                     else np.concatenate([np.asarray(hidden_geoms, dtype=np.intp), extra])
                 )
                 self._update_scene(data, cam, both)
-            out_seg = self._segmentation()
+            out_seg = self._segmentation(read_depth=depth_in_seg)
+            if depth_in_seg:
+                out_depth = self._metric_depth(np.flipud(self._depth))
         if out_depth is not None:
             # The skybox writes depth (at ~0.6 of the far plane); no scene reaches that far.
             out_depth[out_depth >= _SKY_DEPTH_FRACTION * _FAR_CLIP_M] = np.inf
@@ -315,15 +324,20 @@ class SceneRenderer:
         metres[z <= 0.0] = np.inf
         return metres.astype(np.float32)
 
-    def _segmentation(self) -> np.ndarray:
-        """Second pass with ids as flat colours: (H, W) int32 geom ids, -1 for background."""
+    def _segmentation(self, *, read_depth: bool = False) -> np.ndarray:
+        """A pass with ids as flat colours: (H, W) int32 geom ids, -1 for background.
+
+        With ``read_depth`` the pass's depth buffer is read into ``self._depth`` too.
+        """
         flags = self._scene.flags
         saved = flags.copy()
         flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
         flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
         try:
             mujoco.mjr_render(self._rect, self._scene, self._mjr)
-            mujoco.mjr_readPixels(self._rgb, None, self._rect, self._mjr)
+            mujoco.mjr_readPixels(
+                self._rgb, self._depth if read_depth else None, self._rect, self._mjr
+            )
         finally:
             np.copyto(flags, saved)
         code = np.flipud(self._rgb).astype(np.int32)

@@ -99,6 +99,44 @@ def test_level_ground_in_sun_and_in_shade(flat):
     assert 0.1 * (math.sin(math.radians(40.0)) + s[1]) < g < 0.2
 
 
+def test_ground_albedo_is_the_texture_mujoco_maps_onto_the_heightfield(flat):
+    # Reference: MuJoCo's own unlit render of the ground texture (every light a pure ambient
+    # of 1), decoded from sRGB; the pass samples the texture at each pixel's world point
+    # instead. A nadir view 20 m up (2.5 cm pixels, 0.2 m texels: level 0 of the pyramid).
+    import mujoco
+
+    from scenes.cameras import world_rays
+    from scenes.landcover import TEXTURE_EXPOSURE
+
+    rr = RadianceRenderer(flat, NIKON_D5100, rng=np.random.default_rng(0), method="numpy")
+    _look(flat, (100.0, 100.0, 0.0), (100.0, 100.0, 20.0))
+    m = flat.model
+    saved = (m.light_ambient.copy(), m.light_diffuse.copy(), m.light_specular.copy())
+    m.light_ambient[:], m.light_diffuse[:], m.light_specular[:] = 1.0, 0.0, 0.0
+    try:
+        with SceneRenderer(m, *_PX) as r:
+            cam = flat.camera_id("heliv", "visual")
+            frame = r.render(flat.data, cam, rgb=True, depth=True)
+    finally:
+        m.light_ambient[:], m.light_diffuse[:], m.light_specular[:] = saved
+    c = frame.rgb.astype(np.float64) / 255.0
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4) / TEXTURE_EXPOSURE
+    k = flat.camera_intrinsics("heliv", "visual")
+    pose = flat.sensor_pose_true("heliv", "visual")
+    d = world_rays(k, pose.rotation).reshape(-1, 3).astype(np.float64)
+    rng_m = frame.depth_m.reshape(-1) / (d @ pose.rotation[:, 2])
+    p = pose.position_m + d * rng_m[:, None]
+    up = np.tile([0.0, 0.0, 1.0], (p.shape[0], 1))
+    got = rr._ground_albedo(p, rng_m, up, d, k.fx_px).reshape(lin.shape)
+    rel = np.abs(got - lin) / lin
+    assert np.median(rel) < 0.02  # 8-bit codes and two samplers' rounding
+    assert np.percentile(rel, 95) < 0.06
+    # a wrong orientation (flipped rows) would decorrelate the texture's detail
+    detail = lin[..., 1] - lin[..., 1].mean()
+    assert np.corrcoef(detail.ravel(), got[..., 1].ravel())[0, 1] > 0.95
+    assert np.corrcoef(detail[::-1].ravel(), got[..., 1].ravel())[0, 1] < 0.5
+
+
 def test_a_ridge_shades_the_ground_behind_it_for_its_analytic_length(gl_backend):
     # A 10 m step between the DEM rows at y = 99 m (high, south) and 101 m (low, north) with
     # the sun in the south at 40 degrees: the low ground north of the top edge lies in its

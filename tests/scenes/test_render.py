@@ -145,3 +145,15 @@ def test_osmesa_renders_the_same_scene_as_egl(gl_backend, tmp_path):
     assert np.mean(other["ids"] == mine.geom_id) > 0.995  # edges may rasterise differently
     np.testing.assert_allclose(other["depth"], mine.depth_m, atol=0.01)
     assert np.mean(np.abs(other["rgb"].astype(int) - mine.rgb.astype(int))) < 3.0
+
+
+def test_one_pass_depth_equals_the_colour_pass_depth(gl_backend):
+    # without rgb the depth is read from the segmentation pass: the same geometry, so the same
+    # depth bit for bit, and the same ids
+    model, data = _box_scene()
+    with SceneRenderer(model, 160, 120) as r:
+        two = r.render(data, "down", rgb=True, depth=True, segmentation=True)
+        one = r.render(data, "down", rgb=False, depth=True, segmentation=True)
+    assert one.rgb is None
+    assert np.array_equal(one.geom_id, two.geom_id)
+    assert np.array_equal(one.depth_m, two.depth_m)
