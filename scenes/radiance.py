@@ -109,6 +109,14 @@ _FLAME_OPACITY_TRUTH = 0.5
 _SMOKE_GRID_PX = 160  # the numpy path traces the smoke on a grid this many columns across
 _FLAME_SAMPLES = 32  # ray-march steps through a fire's flame box
 _SMOKE_SAMPLES = 32  # and through its plume's box
+#: Below this scale the ground's texture is replaced by scale-invariant detail
+#: (:meth:`RadianceRenderer._ground_detail`), which continues down to
+#: :data:`DETAIL_FINEST_M` (a grass blade is 3-10 mm wide; the closest bundled views resolve
+#: about 2.5 cm).
+DETAIL_BASE_M = 1.0
+DETAIL_FINEST_M = 0.01
+_NO_DETAIL = (LandCoverClass.WATER, LandCoverClass.ROAD)  # smooth; drawn lines and edges
+_DETAIL_MAX_OCTAVES = 8
 _OCCLUDERS = ("vegetation", "building", "road_vehicle", "distractor", "other")
 _SRGB_DECODE = np.where(
     np.arange(256) / 255.0 <= 0.04045,
@@ -207,6 +215,15 @@ class RadianceRenderer:
         self._normals = self._terrain_normals()
         self._shadow, self._shadow_geo = self._bake_sun_visibility()
         self._ground, self._ground_geo, self._ground_texel_m = self._ground_pyramid()
+        top = len(self._ground) - 2
+        self._detail_base = int(
+            min(max(math.ceil(math.log2(DETAIL_BASE_M / self._ground_texel_m)), 0), top)
+        )
+        base_m = self._ground_texel_m * 2.0**self._detail_base
+        self._detail_sigma = self._detail_amplitudes()
+        self._detail_octaves = int(
+            min(max(math.ceil(math.log2(base_m / DETAIL_FINEST_M)), 0), _DETAIL_MAX_OCTAVES)
+        )
         table = BlackbodyColourTable(response)
         lam = effective_wavelengths_nm(response, 1400.0)
         self._table = table
@@ -287,18 +304,87 @@ class RadianceRenderer:
         texel = 0.5 * ((x_max - x_min) / w + (y_max - y_min) / h)
         return levels, (x_min, y_max, x_max - x_min, y_max - y_min), texel
 
+    def _detail_amplitudes(self) -> np.ndarray:
+        """(n_classes,) float32 std of log luma in one octave of the texture, per class.
+
+        The octave just above the detail's base level (that level less the next one brought
+        back up), over the texels of each class at least two cover cells from another class;
+        0 for water and roads and for a class the texture does not show.
+        """
+        from scenes.landcover import heightfield_extent_m, texture_class_map
+
+        b = self._detail_base
+        l0, l1 = self._ground[b], self._ground[b + 1]
+        h, w = l0.shape[:2]
+        luma = np.log(np.maximum(l0 @ np.float32([0.2126, 0.7152, 0.0722]), 1e-4))
+        up = cv2.resize(
+            np.log(np.maximum(l1 @ np.float32([0.2126, 0.7152, 0.0722]), 1e-4)),
+            (w, h),
+            interpolation=cv2.INTER_LINEAR,
+        )
+        band = luma - up
+        cover = self.world.land_cover
+        classes = texture_class_map(
+            cover, (h, w), extent_m=heightfield_extent_m(self.world.terrain)
+        )
+        texel = self._ground_texel_m * 2.0**b
+        margin = max(1, round(2.0 * cover.resolution_m / texel))
+        kernel = np.ones((2 * margin + 1, 2 * margin + 1), np.uint8)
+        out = np.zeros(len(LandCoverClass), np.float32)
+        for c in LandCoverClass:
+            if c in _NO_DETAIL:
+                continue
+            inner = cv2.erode((classes == c).astype(np.uint8), kernel).astype(bool)
+            if inner.sum() >= 100:
+                out[int(c)] = float(np.std(band[inner]))
+        return out
+
+    def _ground_detail(self, p, foot, classes) -> np.ndarray:
+        """(N,) float32 luminance factor of the ground's sub-texel detail (mean about 1).
+
+        Octave ``k`` (``k = 1..K``) has lattice spacing ``l_k = T / 2^k``, ``T`` the texel of
+        the base level (the first at least :data:`DETAIL_BASE_M`), and the class's std in the
+        texture's octave above ``T`` (:meth:`_detail_amplitudes`): equal variance per octave is
+        the ``P(f) ~ f^-2`` spectrum of natural scenes (Field, JOSA A 4, 1987; van der Schaaf
+        and van Hateren, Vision Res. 36, 1996; Ruderman, Network 5, 1994, in woodland),
+        continued below the base level. The texture's own fine levels are band-limited (its
+        noise stops at 0.4 m and is magnified bilinearly below its texel), so they are not
+        used on detailed classes. An
+        octave fades out as its spacing falls from two pixel footprints to one: its power lies
+        below one cycle per two spacings, so the sampling resolves it down to there (clamping:
+        Norton, Rockwood and Skolmoski, SIGGRAPH 1982). Log-normal, ``exp(g - var(g) / 2)``,
+        so the factor stays positive and its mean is about 1.
+        """
+        sigma = self._detail_sigma[classes]
+        g = np.zeros(p.shape[0], np.float64)
+        var = np.zeros(p.shape[0], np.float64)
+        for k in range(1, self._detail_octaves + 1):
+            spacing = self._ground_texel_m * 2.0**self._detail_base / 2.0**k
+            wgt = np.clip(np.log2(spacing / foot), 0.0, 1.0)
+            if not wgt.any():
+                break
+            n = value_noise(p[:, 0] / spacing, p[:, 1] / spacing, k)
+            g += wgt * sigma * n
+            var += (wgt * sigma) ** 2
+        return np.exp(g - 0.5 * var).astype(np.float32)
+
     def _ground_albedo(self, p, dist, normals, dirs, fx_px: float) -> np.ndarray:
         """(N, 3) ground albedo at world points seen at ``dist`` along ``dirs``.
 
         The pyramid level matches the pixel's footprint on the ground: ``d / f`` across the
         ray and ``d / (f cos i)`` along it, their geometric mean (GL's isotropic level would
-        take the larger and blur slanted views); adjacent levels blended linearly.
+        take the larger and blur slanted views); adjacent levels blended linearly; then the
+        sub-texel detail (:meth:`_ground_detail`).
         """
         x0, y1, w_m, h_m = self._ground_geo
         cos_i = np.maximum(np.abs(np.einsum("nc,nc->n", normals, dirs)), 0.05)
         foot = dist / (fx_px * np.sqrt(cos_i))
         top = len(self._ground) - 1
         lod = np.clip(np.log2(foot / self._ground_texel_m), 0.0, top).astype(np.float32)
+        classes = self.world.land_cover.class_at(p[:, :2]).astype(np.intp)
+        detailed = self._detail_sigma[classes] > 0.0
+        if self._detail_octaves:
+            lod[detailed] = np.maximum(lod[detailed], np.float32(self._detail_base))
         u = ((p[:, 0] - x0) / w_m).astype(np.float32)
         v = ((y1 - p[:, 1]) / h_m).astype(np.float32)
         lo = np.floor(lod).astype(np.intp)
@@ -309,6 +395,8 @@ class RadianceRenderer:
             b = self._level_sample(min(int(k) + 1, top), u[sel], v[sel])
             frac = (lod[sel] - k)[:, None]
             out[sel] = a + (b - a) * frac
+        if self._detail_octaves:
+            out *= self._ground_detail(p, foot, classes)[:, None]
         return out
 
     def _level_sample(self, k: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -696,6 +784,11 @@ class RadianceRenderer:
             "terrain_code": self._terrain_code,
             "ground_geo": self._ground_geo,
             "ground_lod": (self._ground_texel_m, float(len(self._ground) - 1)),
+            "detail_sigma": self._detail_sigma,
+            "detail_octaves": self._detail_octaves,
+            "detail_base": self._detail_base,
+            "detail_base_m": self._ground_texel_m * 2.0**self._detail_base,
+            "value_noise_std": _VALUE_NOISE_STD,
             "inv_ccm": np.linalg.inv(self.response.colour_matrix).astype(np.float32),
             "ter_geo": ter_geo,
             "shade_geo": (x0s, y0s, sres, 0.0),
@@ -940,6 +1033,57 @@ def _sample(image: np.ndarray, fx: np.ndarray, fy: np.ndarray) -> np.ndarray:
         borderMode=cv2.BORDER_REPLICATE,
     )
     return out.reshape(rows * cols, *image.shape[2:])[:n]
+
+
+def _fade(t: np.ndarray) -> np.ndarray:
+    return t * t * t * (t * (t * 6.0 - 15.0) + 10.0)
+
+
+def _lattice_value(ix: np.ndarray, iy: np.ndarray, seed: int) -> np.ndarray:
+    """Uniform values of unit variance at integer lattice points (a 32-bit integer hash)."""
+    with np.errstate(over="ignore"):
+        h = (ix.astype(np.int64) & 0xFFFFFFFF).astype(np.uint32) * np.uint32(0x9E3779B1)
+        h ^= (iy.astype(np.int64) & 0xFFFFFFFF).astype(np.uint32) * np.uint32(0x85EBCA77)
+        h ^= np.uint32((seed * 0xC2B2AE3D) & 0xFFFFFFFF)
+        h ^= h >> np.uint32(16)
+        h *= np.uint32(0x7FEB352D)
+        h ^= h >> np.uint32(15)
+        h *= np.uint32(0x846CA68B)
+        h ^= h >> np.uint32(16)
+    u = (h >> np.uint32(8)).astype(np.float64) * (2.0 / 16777216.0) - 1.0
+    return u * math.sqrt(3.0)
+
+
+def _value_noise_std() -> float:
+    # Var of (1-s) a + s b per axis, a, b independent of unit variance, s = fade(t) with t
+    # uniform: E[(1-s)^2 + s^2]; two axes multiply.
+    t = (np.arange(100_000) + 0.5) / 100_000
+    s = _fade(t)
+    return float(np.mean((1.0 - s) ** 2 + s**2))
+
+
+_VALUE_NOISE_STD = _value_noise_std()
+
+
+def value_noise(x: np.ndarray, y: np.ndarray, seed: int) -> np.ndarray:
+    """(N,) float32 value noise of unit variance at lattice coordinates ``(x, y)``.
+
+    Hashed lattice values (:func:`_lattice_value`), blended with the quintic fade
+    ``6t^5 - 15t^4 + 10t^3`` (Perlin, SIGGRAPH 2002), divided by the blend's own std.
+    ``scenes.radiance_gl`` computes the same field.
+    """
+    x = np.asarray(x, np.float64)
+    y = np.asarray(y, np.float64)
+    x0, y0 = np.floor(x), np.floor(y)
+    sx, sy = _fade(x - x0), _fade(y - y0)
+    ix, iy = x0.astype(np.int64), y0.astype(np.int64)
+    a = _lattice_value(ix, iy, seed)
+    b = _lattice_value(ix + 1, iy, seed)
+    c = _lattice_value(ix, iy + 1, seed)
+    d = _lattice_value(ix + 1, iy + 1, seed)
+    top = a + (b - a) * sx
+    bottom = c + (d - c) * sx
+    return ((top + (bottom - top) * sy) / _VALUE_NOISE_STD).astype(np.float32)
 
 
 def world_categories(world) -> tuple[str, ...]:

@@ -53,6 +53,11 @@ uniform vec4 K;
 uniform sampler2D t_ground;  // the ground texture's linear albedo, an explicit pyramid
 uniform vec4 ground_geo;     // x_min, y_max, width (m), height (m) of the texture's span
 uniform vec2 ground_lod;     // level 0's texel (m), the last level
+uniform float detail_sigma[8];  // per land-cover class: the detail's std per octave
+uniform int detail_octaves;
+uniform int detail_base;     // the pyramid level the detail replaces the texture below
+uniform float detail_base_m; // that level's texel, metres
+uniform float value_noise_std;
 uniform sampler2D t_depth;
 uniform isampler2D t_gid;
 uniform sampler2D t_geom;
@@ -126,17 +131,72 @@ const float PATCHY = 0.5;
 const float SMOKE_TOP = 40.0;
 const float MIN_RISE = 0.5;
 
+int cover_class(vec2 xy) {
+    ivec2 csz = textureSize(t_cover, 0);
+    ivec2 cc = clamp(ivec2(floor((xy - cover_geo.xy) / cover_geo.z)), ivec2(0), csz - 1);
+    return int(texelFetch(t_cover, cc, 0).r);
+}
+
+float lattice_value(int ix, int iy, uint seed) {
+    // a 32-bit integer hash of the lattice point, uniform of unit variance (as the numpy path)
+    uint h = uint(ix) * 0x9E3779B1u;
+    h ^= uint(iy) * 0x85EBCA77u;
+    h ^= seed * 0xC2B2AE3Du;
+    h ^= h >> 16;
+    h *= 0x7FEB352Du;
+    h ^= h >> 15;
+    h *= 0x846CA68Bu;
+    h ^= h >> 16;
+    return (float(h >> 8) * (2.0 / 16777216.0) - 1.0) * 1.7320508075688772;
+}
+
+float fade5(float t) {
+    return t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
+}
+
+float value_noise(vec2 q, uint seed) {
+    vec2 q0 = floor(q);
+    float sx = fade5(q.x - q0.x);
+    float sy = fade5(q.y - q0.y);
+    int ix = int(q0.x);
+    int iy = int(q0.y);
+    float a = lattice_value(ix, iy, seed);
+    float b = lattice_value(ix + 1, iy, seed);
+    float c = lattice_value(ix, iy + 1, seed);
+    float e = lattice_value(ix + 1, iy + 1, seed);
+    float top = a + (b - a) * sx;
+    float bottom = c + (e - c) * sx;
+    return (top + (bottom - top) * sy) / value_noise_std;
+}
+
 vec3 ground_albedo_at(vec3 p, float dist, vec3 n, vec3 d) {
-    // the pyramid level of the pixel's footprint on the ground, levels blended linearly
+    // the pyramid level of the pixel's footprint on the ground, levels blended linearly;
+    // below the detail's base level, scale-invariant detail (scenes.radiance._ground_detail)
     float cos_i = max(abs(dot(n, d)), 0.05);
     float foot = dist / (K.x * sqrt(cos_i));
     float lod = clamp(log2(foot / ground_lod.x), 0.0, ground_lod.y);
+    float sigma = detail_sigma[cover_class(p.xy)];
+    bool detailed = sigma > 0.0 && detail_octaves > 0;
+    if (detailed) lod = max(lod, float(detail_base));
     vec2 uv = vec2((p.x - ground_geo.x) / ground_geo.z, (ground_geo.y - p.y) / ground_geo.w);
     float l0 = floor(lod);
     float l1 = min(l0 + 1.0, ground_lod.y);
     vec3 a = textureLod(t_ground, uv, l0).rgb;
     vec3 b = textureLod(t_ground, uv, l1).rgb;
-    return mix(a, b, lod - l0);
+    vec3 albedo = a + (b - a) * (lod - l0);
+    if (detailed) {
+        float g = 0.0;
+        float var = 0.0;
+        for (int k = 1; k <= detail_octaves; ++k) {
+            float spacing = detail_base_m / exp2(float(k));
+            float w = clamp(log2(spacing / foot), 0.0, 1.0);
+            if (w <= 0.0) break;
+            g += w * sigma * value_noise(p.xy / spacing, uint(k));
+            var += (w * sigma) * (w * sigma);
+        }
+        albedo *= exp(g - 0.5 * var);
+    }
+    return albedo;
 }
 
 vec3 ray_dir(int x, int y) {
@@ -391,9 +451,7 @@ void main() {
                    + ground_albedo * (sun.z + sky_level) * (0.5 * (1.0 - n.z));
         vec3 rad = max(inv_ccm * albedo, vec3(0.0)) * light + emit;
         if (terrain) {
-            ivec2 csz = textureSize(t_cover, 0);
-            ivec2 cc = clamp(ivec2(floor((p.xy - cover_geo.xy) / cover_geo.z)), ivec2(0), csz - 1);
-            if (int(texelFetch(t_cover, cc, 0).r) == water_code) {
+            if (cover_class(p.xy) == water_code) {
                 vec3 v = -d;
                 float cos_v = clamp(v.z, 1e-3, 1.0);
                 vec3 mirror = vec3(-v.x, -v.y, v.z);
@@ -688,6 +746,8 @@ class GLRadianceShader:
                 gl.glUniformMatrix3fv(loc, 1, gl.GL_TRUE, a)
             elif a.ndim == 1 and a.size in (2, 3, 4):
                 {2: gl.glUniform2f, 3: gl.glUniform3f, 4: gl.glUniform4f}[a.size](loc, *a.tolist())
+            elif a.ndim == 1 and a.size > 4:  # float[]
+                gl.glUniform1fv(loc, a.size, a)
             elif a.ndim == 2 and a.shape[1] in (3, 4):
                 fn = gl.glUniform3fv if a.shape[1] == 3 else gl.glUniform4fv
                 fn(loc, a.shape[0], a.ravel())

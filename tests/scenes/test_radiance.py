@@ -109,6 +109,7 @@ def test_ground_albedo_is_the_texture_mujoco_maps_onto_the_heightfield(flat):
     from scenes.landcover import TEXTURE_EXPOSURE
 
     rr = RadianceRenderer(flat, NIKON_D5100, rng=np.random.default_rng(0), method="numpy")
+    rr._detail_octaves = 0  # the texture alone (the detail below its base level is tested apart)
     _look(flat, (100.0, 100.0, 0.0), (100.0, 100.0, 20.0))
     m = flat.model
     saved = (m.light_ambient.copy(), m.light_diffuse.copy(), m.light_specular.copy())
@@ -293,3 +294,57 @@ def test_screen_rectangles_of_boxes():
         _screen_rect(np.array([100.0, -1.0, 10.0]), np.array([101.0, 1.0, 12.0]), rot, pos, k)
         is None
     )
+
+
+def test_value_noise_has_unit_variance_and_interpolates_its_lattice():
+    from scenes.radiance import value_noise
+
+    rng = np.random.default_rng(5)
+    x, y = rng.uniform(-500.0, 500.0, (2, 200_000))
+    n = value_noise(x, y, 3).astype(np.float64)
+    # 200 000 points over ~10^6 lattice cells: nearly independent; 5-sigma bounds
+    assert abs(n.mean()) < 5 * 1.0 / math.sqrt(n.size)
+    assert n.std() == pytest.approx(1.0, abs=0.02)
+    # continuous: at lattice points it is the lattice value, and nearby it is close to it
+    ix = np.arange(-5, 5, dtype=float)
+    at = value_noise(ix, ix, 3)
+    near = value_noise(ix + 1e-4, ix - 1e-4, 3)
+    assert np.allclose(at, near, atol=1e-3)
+    assert not np.allclose(value_noise(x[:100], y[:100], 4), n[:100])  # seeds differ
+
+
+def test_ground_detail_has_a_one_over_f_squared_spectrum(flat):
+    # Equal variance per octave is P(f) ~ f^-2 in two dimensions: the log factor sampled on a
+    # fine grid (every octave resolved) has a radially averaged spectrum of slope 2 over the
+    # octaves it spans, and its variance is octaves x sigma^2.
+    from sensors.realism import spectrum_slope
+
+    rr = RadianceRenderer(flat, NIKON_D5100, rng=np.random.default_rng(0), method="numpy")
+    grass = int(LandCoverClass.GRASS)
+    sigma = float(rr._detail_sigma[grass])
+    assert 0.0 < sigma < 1.0
+    step = 0.004  # m: below the finest octave's 1 cm
+    n = 1024
+    xs = 20.0 + step * np.arange(n)
+    gx, gy = np.meshgrid(xs, xs)
+    p = np.stack([gx.ravel(), gy.ravel(), np.zeros(n * n)], axis=1)
+    foot = np.full(n * n, 1e-4)
+    g = np.log(rr._ground_detail(p, foot, np.full(n * n, grass))).reshape(n, n)
+    k = rr._detail_octaves
+    assert g.var() == pytest.approx(k * sigma**2, rel=0.25)  # finite field: coarse octaves few
+    # over the octaves the image holds well: 4 cycles to n/4 (spacings 1 m down to 1.6 cm)
+    assert spectrum_slope(g) == pytest.approx(2.0, abs=0.35)
+
+
+def test_detail_fades_below_the_pixel_footprint(flat):
+    # octaves finer than the footprint are left out (they would alias), so a far view's
+    # detail is weaker than a near one's, and none remains below the base level's texel
+    rr = RadianceRenderer(flat, NIKON_D5100, rng=np.random.default_rng(0), method="numpy")
+    grass = np.full(20_000, int(LandCoverClass.GRASS))
+    p = np.stack([np.linspace(10, 150, 20_000), np.linspace(10, 90, 20_000), np.zeros(20_000)], 1)
+    spread = []
+    for foot_m in (0.01, 0.1, 2.0):
+        g = np.log(rr._ground_detail(p, np.full(20_000, foot_m), grass))
+        spread.append(g.std())
+    assert spread[0] > spread[1] > 0.0
+    assert spread[2] == 0.0
