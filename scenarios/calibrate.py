@@ -26,9 +26,11 @@ command does the same on rendered worlds and writes ``calibration.json``
   (its field of view is narrower than a camera's); a reading's integration window as in
   :class:`sensors.uv.UVDetectorModel`, with ``flame_sampling="aimed"``.
 
-Whether fire *is* in view is ground truth, not the intention: for a camera, at least one pixel
-of the true segmentation shows flame or embers; for the UV sensor, the ray cast reached a
-flame (a fire contribution with a visible fraction above 0).
+Whether fire *is* in view is ground truth from the world, not the intention and not what the
+sensor reports (:mod:`sensors.truth`, the rules a mission's figures use too): for a camera, at
+least one pixel shows fire; for the UV sensor, a point of a burning flame lies in its field of
+view and range with a clear line of sight. The cameras are :mod:`sensors.chains`' chains; the
+visual one renders as ``visual_rendering`` says (``lit_colours`` or ``physical``).
 
 The IR threshold is trained (:func:`sensors.segmentation.select_ir_frame_threshold`) on IR
 views of ``ir_training_worlds`` separate training fields (same recipe, other seeds:
@@ -46,10 +48,10 @@ rate hinge on how many pixels the hottest few distractors of the training world 
 seed landed at 0 %, others at 16-19 %, with nothing in between. What the held-out worlds then
 measure is whether the trained operating point generalises (P_F) and what detection it leaves
 (P_D), neither of which is fixed by the training.
-Pixel-level figures leave out the 2 px mixed-pixel halo around true fire pixels (blur and
-blooming make them neither fire nor background); the range of a frame with fire in view is
-the depth of its nearest fire pixel. Visual frames are segmented with a flicker buffer filled by
-``visual_frames`` frames at ``visual_rate_hz``.
+Pixel-level figures leave out the 2 px mixed-pixel halo around true fire pixels
+(:func:`sensors.truth.halo`: blur and blooming make them neither fire nor background); the
+range of a frame with fire in view is the depth of its nearest fire pixel. Visual frames are
+segmented with a flicker buffer filled by ``visual_frames`` frames at ``visual_rate_hz``.
 """
 
 from __future__ import annotations
@@ -60,7 +62,6 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from scenes import (
@@ -70,7 +71,6 @@ from scenes import (
     DistractorKind,
     FireConfig,
     PayloadConfig,
-    SceneRenderer,
     VehicleConfig,
     World,
     WorldConfig,
@@ -80,18 +80,17 @@ from scenes import (
 )
 from scenes.landcover import SURFACES, LandCoverClass
 from sensors.calibration import Calibration, OutcomeTally, save_calibration
-from sensors.infrared import InfraredCamera, InfraredCameraModel, supersampled_intrinsics
+from sensors.chains import RENDERINGS, InfraredChain, VisualChain
+from sensors.infrared import InfraredCameraModel, supersampled_intrinsics
 from sensors.segmentation import (
     FlickerBuffer,
     segment_ir,
     segment_visual,
     select_ir_frame_threshold,
 )
+from sensors.truth import halo, uv_fire_in_view
 from sensors.uv import UVDetector, UVDetectorModel
-from sensors.visual import DEFAULT_VISUAL, VisualCamera
-
-_BURNING_K = 550.0  # a pixel whose hottest kinetic temperature reaches this sees flame/embers
-_HALO_PX = 2
+from sensors.visual import DEFAULT_VISUAL
 
 #: Distractors per reference world: three of most kinds; eight electric arcs (a power line
 #: with arcing insulators crosses each field: the UV detector's false-alarm source); one
@@ -131,6 +130,14 @@ class ReferenceSet:
     visual_rate_hz: float = 10.0
     visual_px: tuple[int, int] = (320, 240)
     ir_px: tuple[int, int] = (320, 240)
+    visual_rendering: str = "lit_colours"
+
+    def __post_init__(self) -> None:
+        if self.visual_rendering not in RENDERINGS:
+            raise ValueError(
+                f"reference set: visual_rendering must be one of {RENDERINGS}, "
+                f"got {self.visual_rendering!r}"
+            )
 
 
 def reference_world_config(ref: ReferenceSet, seed: int) -> WorldConfig:
@@ -181,18 +188,6 @@ def reference_world_config(ref: ReferenceSet, seed: int) -> WorldConfig:
         clutter=ClutterConfig(max_instances=150),
         offscreen_px=offscreen,
     )
-
-
-def _halo(mask: np.ndarray) -> np.ndarray:
-    """The mixed-pixel band: within ``_HALO_PX`` of a fire pixel but not one itself.
-
-    The optics blur spreads a flame's radiance (orders of magnitude above the ground) into its
-    neighbours, which saturate as real microbolometers bloom; these pixels are neither fire
-    nor background, so the pixel-level figures and the threshold training leave them out.
-    """
-    size = 2 * _HALO_PX + 1
-    grown = cv2.dilate(mask.astype(np.uint8), np.ones((size, size), np.uint8)) > 0
-    return grown & ~mask
 
 
 def _park(world: World, vehicle: str) -> None:
@@ -268,16 +263,16 @@ def _ir_training_frames(
         )
         _park(world, "marvin")
         k_ir = CameraIntrinsics.from_hfov(45.0, *ref.ir_px)
-        ir_cam = InfraredCamera(ir_model, k_ir, r_ir.spawn(1)[0], ref.ir_supersample)
-        k = ir_cam.render_intrinsics
-        with SceneRenderer(world.model, k.width_px, k.height_px) as renderer:
+        with InfraredChain(
+            world, "heliv", k_ir, r_ir.spawn(1)[0], model=ir_model, supersample=ref.ir_supersample
+        ) as ir_chain:
             done = 0
             while done < math.ceil(ref.ir_training_views / n_worlds):
                 if _camera_view(world, ref, r_views) is None:
                     continue
                 done += 1
-                img = ir_cam.capture(world, renderer, "heliv", "ir")
-                frames.append((img.counts, img.temperature_k >= _BURNING_K))
+                f = ir_chain.capture()
+                frames.append((f.image, f.truth))
         say(f"IR training field {w + 1}/{n_worlds}: {done} views")
     return frames
 
@@ -334,23 +329,29 @@ def run_calibration(
             )
             world.advance_to(world.time_s + 0.3)
             reading = detector.read(world, "marvin")
-            seen = [
-                c for c in reading.contributions if c.source == "fire" and c.visible_fraction > 0
-            ]
-            rng_m = min((c.distance_m for c in seen), default=alt)
-            uv.add_frame(bool(seen), reading.detected, rng_m)
-            uv_curve.append((max(reading.gate_counts, default=0), bool(seen), rng_m))
+            truth = uv_fire_in_view(world, "marvin", uv_model)  # the world's, not the detector's
+            rng_m = alt if truth.range_m is None else truth.range_m
+            uv.add_frame(truth.in_view, reading.detected, rng_m)
+            uv_curve.append((max(reading.gate_counts, default=0), truth.in_view, rng_m))
         world = build_world(config, np.random.default_rng(seed * 1000 + w))
         _park(world, "marvin")
         k_ir = CameraIntrinsics.from_hfov(45.0, *ref.ir_px)
-        ir_cam = InfraredCamera(ir_model, k_ir, r_ir.spawn(1)[0], ref.ir_supersample)
-        vis_cam = VisualCamera(
-            DEFAULT_VISUAL, world.camera_intrinsics("heliv", "visual"), r_vis.spawn(1)[0]
-        )
-        k_ir_render = ir_cam.render_intrinsics
         with (
-            SceneRenderer(world.model, k_ir_render.width_px, k_ir_render.height_px) as r_ir_px,
-            SceneRenderer(world.model, *ref.visual_px) as r_vis_px,
+            InfraredChain(
+                world,
+                "heliv",
+                k_ir,
+                r_ir.spawn(1)[0],
+                model=ir_model,
+                supersample=ref.ir_supersample,
+            ) as ir_chain,
+            VisualChain(
+                world,
+                "heliv",
+                r_vis.spawn(1)[0],
+                rendering=ref.visual_rendering,
+                radiance_rng=np.random.default_rng([seed, 7, w]),  # the flames' turbulence
+            ) as vis_chain,
         ):
             done = 0
             while done < math.ceil(ref.camera_views / ref.worlds):
@@ -358,26 +359,27 @@ def run_calibration(
                 if target is None:
                     continue
                 done += 1
-                # IR: one frame; truth: a pixel whose footprint holds flame or embers
-                img = ir_cam.capture(world, r_ir_px, "heliv", "ir")
-                truth_ir = img.temperature_k >= _BURNING_K
-                # visual: a short burst for the flicker buffer, decision on the last frame
+                # IR: one frame (sensors.truth: a pixel whose footprint holds flame or embers)
+                ir_frame = ir_chain.capture()
+                truth_ir = ir_frame.truth
+                # visual: a short burst for the flicker buffer, decision on the last frame (a
+                # new view: the auto-exposure meters itself again)
                 buffer = FlickerBuffer(ref.visual_frames)
+                vis_chain.reset()
                 for j in range(ref.visual_frames):
                     if j:
                         world.advance_to(world.time_s + 1.0 / ref.visual_rate_hz)
-                    frame = world.render(r_vis_px, "heliv", "visual", depth=True, segmentation=True)
-                    seg = segment_visual(vis_cam.capture(frame.rgb), buffer)
-                truth_vis = world.category_mask(frame.geom_id, "flame", "embers")
+                    frame = vis_chain.capture()
+                    seg = segment_visual(frame.image, buffer)
+                truth_vis = frame.truth
                 # range: to the nearest fire pixel in view, else to the target
-                pose = world.sensor_pose_true("heliv", "visual")
-                rng_m = float(np.linalg.norm(target - pose.position_m))
+                rng_m = float(np.linalg.norm(target - frame.pose_true.position_m))
                 if truth_vis.any():
                     rng_m = float(np.min(frame.depth_m[truth_vis]))
-                ir_frames.append((img.counts, truth_ir, rng_m))
+                ir_frames.append((ir_frame.image, truth_ir, rng_m))
                 ir_world.append(w)
                 vis.add_frame(bool(truth_vis.any()), bool(seg.any()), rng_m)
-                keep = ~_halo(truth_vis)
+                keep = ~halo(truth_vis)
                 vis.add_pixels(seg[keep], truth_vis[keep])
             say(f"world {w + 1}: {done} camera views")
     # IR: train the threshold on fields of its own, evaluate on the reference worlds (out of
@@ -396,7 +398,7 @@ def run_calibration(
     for counts, truth_ir, rng_m in test:
         seg = segment_ir(counts, threshold)
         ir.add_frame(bool(truth_ir.any()), bool(seg.any()), rng_m)
-        keep = ~_halo(truth_ir)
+        keep = ~halo(truth_ir)
         ir.add_pixels(seg[keep], truth_ir[keep])
     uv_cal = uv.calibration(name="uv")
     uv_cal = replace(uv_cal, operating_curve=_operating_curve(uv_curve))

@@ -454,6 +454,8 @@ def _calibrate(args: argparse.Namespace) -> int:
         )
     if args.views is not None:
         ref = replace(ref, camera_views=args.views, uv_readings=2 * args.views)
+    if args.rendering is not None:
+        ref = replace(ref, visual_rendering=args.rendering)
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
     with claim_output(args.out, "calibrate") as claim:
         run = run_calibration(ref, seed=args.seed, progress=say)
@@ -506,6 +508,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--views",
         type=_number_in(int, 1, 100_000),
         help="camera views, 1 to 100000 (UV readings: twice as many)",
+    )
+    cal.add_argument(
+        "--rendering",
+        choices=("lit_colours", "physical"),
+        help="the visual camera's rendering (default: the reference set's, lit_colours)",
     )
     cal.add_argument("--quick", action="store_true", help="one world, a few views (a smoke test)")
     cal.add_argument("--quiet", action="store_true", help="no progress messages")

@@ -72,7 +72,6 @@ from scenes import (
     DistractorConfig,
     FireConfig,
     PayloadConfig,
-    SceneRenderer,
     SensorMount,
     VehicleConfig,
     WorldConfig,
@@ -85,15 +84,14 @@ from scenes import (
     waypoint_trajectory,
 )
 from scenes.navigation import HELIV_NAV, MARVIN_NAV, NavigationErrorModel
-from scenes.radiance import RadianceRenderer
 from scenes.terrain import Terrain, jacksboro_terrain, load_dem
 from sensors.calibration import load_calibration
+from sensors.chains import CameraChain, InfraredChain, VisualChain
 from sensors.errors import SensorError
-from sensors.infrared import InfraredCamera, InfraredCameraModel, supersampled_intrinsics
+from sensors.infrared import supersampled_intrinsics
+from sensors.truth import uv_fire_in_view
 from sensors.uv import UVDetector, UVDetectorModel
-from sensors.visual import DEFAULT_VISUAL, VisualCamera
 
-_BURNING_K = 550.0  # an IR pixel whose hottest kinetic temperature reaches this sees flame
 REFERENCE_CALIBRATION = Path(__file__).parent / "data" / "calibration.json"
 _SNAPSHOT_FRAMES = 6  # sample sensor frames kept for the report, at least
 _SNAPSHOT_SPACING_S = 15.0  # this far apart in time
@@ -354,6 +352,15 @@ class MissionLog:
 
 
 @dataclass
+class _CameraSlot:
+    """One confirmer camera: its chain, frame rate and when its next frame is due."""
+
+    chain: CameraChain
+    rate_hz: float
+    next_due_s: float = 0.0
+
+
+@dataclass
 class _Confirmer:
     name: str
     alarm: int | None = None
@@ -547,36 +554,30 @@ class _Mission:
         self.sweep_end_s = self._plan_sweep()
         self.uv_detector = UVDetector(UVDetectorModel(), r_uv)
         self.conf = _Confirmer(self.confirmer.name) if self.confirmer else None
-        self.renderers: dict[str, SceneRenderer] = {}
-        self.ir_cam: InfraredCamera | None = None
-        self.vis_cam: VisualCamera | None = None
-        self.radiance: RadianceRenderer | None = None
-        self.rates = {"uv": self.searcher.sensors.uv.rate_hz}
+        self.uv_rate_hz = self.searcher.sensors.uv.rate_hz
+        self.uv_next_s = 0.0
+        # the confirmer's cameras, IR first: each a chain of sensors.chains on the world's
+        # passes, its rate and when its next frame is due
+        self.cameras: dict[str, _CameraSlot] = {}
         if self.confirmer is not None:
-            sensors = self.confirmer.sensors
+            sensors, name = self.confirmer.sensors, self.confirmer.name
             if sensors.ir is not None:
                 sp = sensors.ir
                 k_ir = CameraIntrinsics.from_hfov(sp.hfov_deg, sp.width_px, sp.height_px)
-                self.ir_cam = InfraredCamera(InfraredCameraModel(), k_ir, r_ir, sp.supersample)
-                kr = self.ir_cam.render_intrinsics
-                self.renderers["ir"] = SceneRenderer(self.world.model, kr.width_px, kr.height_px)
-                self.rates["ir"] = sp.rate_hz
+                ir = InfraredChain(self.world, name, k_ir, r_ir, supersample=sp.supersample)
+                self.cameras["ir"] = _CameraSlot(ir, sp.rate_hz)
             if sensors.visual is not None:
-                k_vis = self.world.camera_intrinsics(self.confirmer.name, "visual")
-                self.vis_cam = VisualCamera(DEFAULT_VISUAL, k_vis, r_vis)
-                if sensors.visual.rendering == "physical":
+                sp = sensors.visual
+                vis = VisualChain(
+                    self.world,
+                    name,
+                    r_vis,
+                    rendering=sp.rendering,
+                    atmosphere=s.world.atmosphere,
                     # the flames' and smoke's turbulence: its own stream (purpose 6)
-                    self.radiance = RadianceRenderer(
-                        self.world,
-                        self.vis_cam.response,
-                        s.world.atmosphere,
-                        rng=np.random.default_rng([s.seed, 6]),
-                    )
-                self.renderers["visual"] = SceneRenderer(
-                    self.world.model, k_vis.width_px, k_vis.height_px
+                    radiance_rng=np.random.default_rng([s.seed, 6]),
                 )
-                self.rates["visual"] = sensors.visual.rate_hz
-        self.next_due = dict.fromkeys(self.rates, 0.0)
+                self.cameras["visual"] = _CameraSlot(vis, sp.rate_hz)
         self.queue: list[int] = []
         self.visits: dict[int, int] = {}
         self.known_status: dict[int, str] = {}
@@ -584,11 +585,9 @@ class _Mission:
 
     def close(self) -> None:
         """Free the GL contexts."""
-        for r in self.renderers.values():
-            r.close()
-        self.renderers = {}
-        if self.radiance is not None:
-            self.radiance.close()
+        for slot in self.cameras.values():
+            slot.chain.close()
+        self.cameras = {}
 
     def _where(self) -> str:
         return self.s.source or self.s.name
@@ -635,8 +634,8 @@ class _Mission:
             world.advance_to(t_next)
             t0 = _clock(log, "physics", t0)
             t = t_next
-            if t + 1e-9 >= self.next_due["uv"]:
-                self.next_due["uv"] += 1.0 / self.rates["uv"]
+            if t + 1e-9 >= self.uv_next_s:
+                self.uv_next_s += 1.0 / self.uv_rate_hz
                 self._uv_reading(t)
                 t0 = _clock(log, "sensors", t0)
             if self.conf is not None and self.conf.target_m is not None:
@@ -699,7 +698,7 @@ class _Mission:
         """One UV reading: ground truth logged, the decision sent with the pose estimate."""
         s, world, name = self.s, self.world, self.searcher.name
         reading = self.uv_detector.read(world, name)
-        seen = any(c.source == "fire" and c.visible_fraction > 0 for c in reading.contributions)
+        seen = uv_fire_in_view(world, name, self.uv_detector.model).in_view  # the world's truth
         est = world.sensor_pose_estimate(name, "uv")
         self.log.readings["uv"].append((t, bool(seen), bool(reading.detected)))
         sampled = s.fuser.uv_pose_samples > 0
@@ -716,100 +715,79 @@ class _Mission:
 
     def _camera_frames(self, t: float, t0: float) -> float:
         """Take the confirmer's due camera frames of its current target (segmented, sent)."""
-        conf, world, log, d = self.conf, self.world, self.log, self.s.mission.dispatch
-        main = "ir" if self.ir_cam else "visual"
+        conf, world, d = self.conf, self.world, self.s.mission.dispatch
+        main = "ir" if "ir" in self.cameras else "visual"
         here = world.sensor_pose_true(conf.name, main).position_m
         if np.linalg.norm(here - conf.orbit_centre_m) > _VIEW_RANGE_FACTOR * math.hypot(
             d.orbit_radius_m, d.orbit_altitude_m
         ):
             return t0  # still in transit
-        for cam in ("ir", "visual"):
-            if cam not in self.renderers or t + 1e-9 < self.next_due[cam]:
+        for cam, slot in self.cameras.items():
+            if t + 1e-9 < slot.next_due_s:
                 continue
             # exact cadence at any rate up to the tick's; after a gap (transit), restart
-            due = self.next_due[cam] + 1.0 / self.rates[cam]
-            self.next_due[cam] = due if due > t else t + 1.0 / self.rates[cam]
-            physical = cam == "visual" and self.radiance is not None
-            if physical:
-                frame = self.radiance.render(self.renderers[cam], conf.name, cam)
-            else:
-                frame = world.render(
-                    self.renderers[cam],
-                    conf.name,
-                    cam,
-                    rgb=cam == "visual",
-                    depth=True,
-                    segmentation=True,
-                )
-            t0 = _clock(log, "rendering", t0)
-            if cam == "ir":
-                img = self.ir_cam.image_from_frame(
-                    world, frame, world.sensor_pose_true(conf.name, "ir")
-                )
-                raw, display = img.counts, img.display
-                t0 = _clock(log, "sensors", t0)
-                mask = np.asarray(self.seg.segment_ir(img.counts), bool)
-                truth = img.temperature_k >= _BURNING_K
-                k = self.ir_cam.intrinsics
-            else:
-                if physical:
-                    raw = display = self.vis_cam.capture_radiance(
-                        frame.radiance,
-                        angular_rate_rad_s=world.camera_angular_velocity(conf.name, cam),
-                    ).image
-                    truth = frame.fire_truth
-                else:
-                    raw = display = self.vis_cam.capture(frame.rgb)
-                    truth = world.category_mask(frame.geom_id, "flame", "embers")
-                t0 = _clock(log, "sensors", t0)
-                mask = np.asarray(self.seg.segment_visual(display), bool)
-                self.visual_since_reset += 1
-                k = world.camera_intrinsics(conf.name, "visual")
-            t0 = _clock(log, "segmentation", t0)
-            est = world.sensor_pose_estimate(conf.name, cam)
-            warming = cam == "visual" and self.visual_since_reset <= self.visual_warm_up
-            if not warming:  # a warm-up mask is empty: not evidence of "no fire in view"
-                log.readings[cam].append((t, bool(truth.any()), bool(mask.any())))
-                msg = CameraReading(
-                    t,
-                    mask,
-                    _pinhole(k),
-                    _pose(est),
-                    est.covariance,
-                    self.models[cam],
-                    source=f"{conf.name}/{cam}",
-                )
-                if self.camera_observer is not None:
-                    self.camera_observer(self.view, msg)
-                self.net.send(t, msg)
-            self.last_display = display
-            spaced = not log.frames or t - log.frames[-1]["time_s"] >= _SNAPSHOT_SPACING_S
-            if self.media and len(log.frames) < _SNAPSHOT_FRAMES and spaced and not warming:
-                log.frames.append(
-                    {"time_s": t, "sensor": cam, "image": display, "mask": mask, "truth": truth}
-                )
-            if self.dataset:
-                depth = frame.depth_m
-                if depth.shape != mask.shape:  # the super-sampled IR render: nearest surface
-                    ss = depth.shape[0] // mask.shape[0]
-                    depth = depth.reshape(mask.shape[0], ss, mask.shape[1], ss).min(axis=(1, 3))
-                log.dataset.append(
-                    {
-                        "time_s": t,
-                        "view": self.view,
-                        "warm_up": warming,
-                        "sensor": cam,
-                        "image": display,
-                        "raw": raw,
-                        "truth": truth,
-                        "depth_m": depth,
-                        "pose_true": world.sensor_pose_true(conf.name, cam),
-                        "pose_estimate": est,
-                        "intrinsics": k,
-                    }
-                )
-            t0 = _clock(log, "other", t0)
+            due = slot.next_due_s + 1.0 / slot.rate_hz
+            slot.next_due_s = due if due > t else t + 1.0 / slot.rate_hz
+            t0 = self._camera_frame(cam, slot.chain, t, t0)
         return t0
+
+    def _camera_frame(self, cam: str, chain: CameraChain, t: float, t0: float) -> float:
+        """One frame of one camera: captured, segmented, logged, sent; returns the clock."""
+        conf, world, log = self.conf, self.world, self.log
+        frame = chain.capture()
+        log.timings_s["rendering"] += chain.render_s
+        t0 = _clock(log, "sensors", t0 + chain.render_s)
+        if cam == "ir":
+            mask = np.asarray(self.seg.segment_ir(frame.image), bool)
+        else:
+            mask = np.asarray(self.seg.segment_visual(frame.image), bool)
+            self.visual_since_reset += 1
+        t0 = _clock(log, "segmentation", t0)
+        est = world.sensor_pose_estimate(conf.name, cam)
+        warming = cam == "visual" and self.visual_since_reset <= self.visual_warm_up
+        if not warming:  # a warm-up mask is empty: not evidence of "no fire in view"
+            log.readings[cam].append((t, bool(frame.truth.any()), bool(mask.any())))
+            msg = CameraReading(
+                t,
+                mask,
+                _pinhole(frame.intrinsics),
+                _pose(est),
+                est.covariance,
+                self.models[cam],
+                source=f"{conf.name}/{cam}",
+            )
+            if self.camera_observer is not None:
+                self.camera_observer(self.view, msg)
+            self.net.send(t, msg)
+        self.last_display = frame.display
+        spaced = not log.frames or t - log.frames[-1]["time_s"] >= _SNAPSHOT_SPACING_S
+        if self.media and len(log.frames) < _SNAPSHOT_FRAMES and spaced and not warming:
+            log.frames.append(
+                {
+                    "time_s": t,
+                    "sensor": cam,
+                    "image": frame.display,
+                    "mask": mask,
+                    "truth": frame.truth,
+                }
+            )
+        if self.dataset:
+            log.dataset.append(
+                {
+                    "time_s": t,
+                    "view": self.view,
+                    "warm_up": warming,
+                    "sensor": cam,
+                    "image": frame.display,
+                    "raw": frame.raw,
+                    "truth": frame.truth,
+                    "depth_m": frame.depth_m,
+                    "pose_true": frame.pose_true,
+                    "pose_estimate": est,
+                    "intrinsics": frame.intrinsics,
+                }
+            )
+        return _clock(log, "other", t0)
 
     # ------------------------------------------------------------------------- dispatch
 

@@ -717,7 +717,9 @@ class World:
 
         The vehicle's own body is left out of every pass. Smoke is translucent, so it tints the
         colour image and writes no depth; the segmentation leaves it out too, so that each
-        pixel names the object it shows through the smoke (a flame stays a flame).
+        pixel names the object it shows through the smoke (a flame stays a flame). Without
+        the colour image, smoke is left out of every pass (it writes no depth), so depth and
+        ids come from one render.
         """
         cam = self.camera_id(vehicle, camera)
         k = self.camera_intrinsics(vehicle, camera)
@@ -727,14 +729,25 @@ class World:
                 f"is {k.width_px}x{k.height_px}"
             )
         smoke = [f.geom_ids("smoke") for f in self.fires]
+        smoke_ids = np.concatenate(smoke) if smoke else np.zeros(0, np.intp)
+        body = self.vehicles[vehicle].body_geom_ids()
+        if not rgb:
+            return renderer.render(
+                self.data,
+                cam,
+                rgb=False,
+                depth=depth,
+                segmentation=segmentation,
+                hidden_geoms=np.concatenate([np.asarray(body, np.intp), smoke_ids]),
+            )
         return renderer.render(
             self.data,
             cam,
             rgb=rgb,
             depth=depth,
             segmentation=segmentation,
-            hidden_geoms=self.vehicles[vehicle].body_geom_ids(),
-            segmentation_hidden_geoms=np.concatenate(smoke) if smoke else None,
+            hidden_geoms=body,
+            segmentation_hidden_geoms=smoke_ids if smoke_ids.size else None,
         )
 
     def uv_mount(self, vehicle: str) -> SensorMount:

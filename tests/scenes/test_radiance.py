@@ -103,7 +103,6 @@ def test_ground_albedo_is_the_texture_mujoco_maps_onto_the_heightfield(flat):
     # Reference: MuJoCo's own unlit render of the ground texture (every light a pure ambient
     # of 1), decoded from sRGB; the pass samples the texture at each pixel's world point
     # instead. A nadir view 20 m up (2.5 cm pixels, 0.2 m texels: level 0 of the pyramid).
-    import mujoco
 
     from scenes.cameras import world_rays
     from scenes.landcover import TEXTURE_EXPOSURE
