@@ -4,13 +4,17 @@ Consumes ``scenes`` (rendered frames, ray casts, ground truth); produces what ``
 binary images and fire-sensor decisions. Everything after the pixels is a pure function on
 arrays; the classes hold a model, its intrinsics and its own random stream.
 
-* :mod:`sensors.visual`: EMVA 1288 camera chain on MuJoCo's RGB render.
+* :mod:`sensors.visual`: EMVA 1288 camera chain on MuJoCo's RGB render or the HDR radiance
+  pass of :mod:`scenes.radiance` (auto-exposure, glare, motion blur: :mod:`sensors.exposure`).
 * :mod:`sensors.infrared`: radiometric LWIR microbolometer (Planck band radiance, NETD, fixed
   pattern, fixed 14-bit calibration, super-sampled sub-pixel flames).
 * :mod:`sensors.uv`: ray-cast UVTRON-type detector (counts, dead time, gate decision).
 * :mod:`sensors.pyrender_backend`: a second renderer (pyrender) of the same world.
 * :mod:`sensors.segmentation`: IR thresholds (trained, Otsu), fire-colour rules and flicker.
 * :mod:`sensors.calibration`: measured P_D / P_F with intervals, ``calibration.json``.
+* :mod:`sensors.chains`: one interface for both cameras (world passes in; image, truth, depth
+  and pose out).
+* :mod:`sensors.truth`: the ground-truth rules of "fire in view" behind every P_D / P_F.
 """
 
 from sensors.calibration import (
@@ -21,6 +25,7 @@ from sensors.calibration import (
     save_calibration,
     wilson_interval,
 )
+from sensors.chains import CameraChain, CameraFrame, InfraredChain, VisualChain, make_camera_chain
 from sensors.errors import SensorError
 from sensors.infrared import (
     InfraredCamera,
@@ -45,9 +50,12 @@ from sensors.visual import DEFAULT_VISUAL, VisualCamera, VisualCameraModel
 __all__ = [
     "DEFAULT_VISUAL",
     "Calibration",
+    "CameraChain",
+    "CameraFrame",
     "FlickerBuffer",
     "InfraredCamera",
     "InfraredCameraModel",
+    "InfraredChain",
     "IrImage",
     "OutcomeTally",
     "SensorCalibration",
@@ -57,9 +65,11 @@ __all__ = [
     "UVReading",
     "VisualCamera",
     "VisualCameraModel",
+    "VisualChain",
     "fire_colour_mask",
     "ir_frame_score",
     "load_calibration",
+    "make_camera_chain",
     "otsu_threshold",
     "planck_band_radiance_w_m2_sr",
     "save_calibration",
