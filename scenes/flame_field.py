@@ -41,9 +41,15 @@ height. Within it:
   emission rises as ``exp(-c2 / (lambda T))``, so the hot flamelets, not the mean, set a
   flame's colour: at 550 nm a 1523 K flamelet outshines the 1373 K base 6.5-fold.
 * **Soot optics.** Soot is a Rayleigh absorber whose absorption coefficient falls as
-  ``1 / lambda`` (Dalzell and Sarofim, J. Heat Transfer 91, 1969): per channel
-  ``kappa_c = kappa (600 nm / lambda_c)`` with the fire's ``absorption_per_m`` taken at
-  600 nm and ``lambda_c`` the channel's effective wavelength under a 1400 K black body.
+  ``1 / lambda`` (Dalzell and Sarofim, J. Heat Transfer 91, 1969): ``kappa_lambda = a /
+  lambda``. The fire's ``absorption_per_m`` is the grey flame's total (broadband) absorption
+  coefficient, the one its emissivity ``1 - exp(-kappa L)`` of total radiation uses: for a
+  ``1 / lambda`` absorber that is the Planck mean ``kappa_P = 3.83 a T / c2`` (Modest,
+  "Radiative Heat Transfer", 3rd ed., 2013, sec. 11.8: ``360 zeta(5) / pi^4 = 3.83``), so
+  ``a = kappa_P c2 / (3.83 T)`` at the base temperature (:func:`spectral_soot_absorption`);
+  at 600 nm and 1373 K that is 4.6 times ``kappa_P``: flames most of whose radiation is
+  near-infrared are far more opaque in the visible. Per channel ``kappa_c = a / lambda_c``
+  with ``lambda_c`` the channel's effective wavelength under a 1400 K black body.
 
 Rendering (:meth:`FlameVolume.trace`) marches each camera ray through each tongue's bounding
 cylinder, up to the opaque surface behind (the render's depth), and integrates emission and
@@ -84,6 +90,29 @@ _LATTICE = (24, 24, 64)  # one period: 2 D across, 4 puffing wavelengths up
 _PERIODS_ACROSS_D = 0.5  # lattice periods per D
 _PERIODS_PER_WAVELENGTH = 0.25  # per puffing wavelength
 _AMBIENT_K = 293.15
+
+
+_C2_M_K = 1.438777e-2  # second radiation constant hc/k, m K
+_PLANCK_MEAN_SOOT = 3.83  # 360 zeta(5) / pi^4: Planck mean of a 1/lambda absorber
+
+
+def spectral_soot_absorption(total_per_m: float, temperature_k: float, wavelength_nm: float):
+    """Soot's absorption coefficient at a wavelength from its Planck-mean (total) value, 1/m.
+
+    ``kappa_lambda = a / lambda`` with ``a = kappa_P c2 / (3.83 T)`` (module docstring).
+
+    Args:
+        total_per_m: the Planck-mean absorption coefficient (a flame's grey emissivity
+            coefficient), 1/m (>= 0).
+        temperature_k: the temperature it was taken at, kelvin (> 0).
+        wavelength_nm: the wavelength, nm (> 0).
+    """
+    k, t, lam = float(total_per_m), float(temperature_k), float(wavelength_nm)
+    if not (k >= 0.0 and t > 0.0 and lam > 0.0 and math.isfinite(k + t + lam)):
+        raise ValueError(
+            f"soot absorption: need total >= 0, T > 0, lambda > 0; got {k!r}, {t!r}, {lam!r}"
+        )
+    return k * _C2_M_K / (_PLANCK_MEAN_SOOT * t * lam * 1e-9)
 
 
 def _normal_cdf(x: np.ndarray) -> np.ndarray:
@@ -244,7 +273,8 @@ class FlameOptics:
     Attributes:
         base_temperature_k: mean soot temperature at the base.
         tip_temperature_k: at the mean flame height.
-        absorption_per_m: soot absorption coefficient at 600 nm, 1/m.
+        absorption_per_m: soot absorption coefficient at 600 nm, 1/m
+            (:func:`spectral_soot_absorption` of the fire's total coefficient).
         diameter_m: the fire's equivalent diameter (puffing frequency), metres.
         heat_release_kw: the fire's heat release rate (convective velocity), kW.
     """

@@ -52,7 +52,7 @@ import mujoco
 import numpy as np
 
 from scenes.cameras import world_rays
-from scenes.flame_field import FlameOptics, FlameTongue, FlameVolume
+from scenes.flame_field import FlameOptics, FlameTongue, FlameVolume, spectral_soot_absorption
 from scenes.landcover import TEXTURE_EXPOSURE, LandCoverClass
 from scenes.sky import SkyModel
 from scenes.smoke import SmokeOptics, SmokePlume
@@ -1100,7 +1100,9 @@ def fire_tongues(fire, time_s: float) -> tuple[list[FlameTongue], FlameOptics]:
     optics = FlameOptics(
         base_temperature_k=cfg.base_temperature_k,
         tip_temperature_k=cfg.tip_temperature_k,
-        absorption_per_m=cfg.absorption_per_m,
+        absorption_per_m=spectral_soot_absorption(
+            cfg.absorption_per_m, cfg.base_temperature_k, 600.0
+        ),
         diameter_m=max(truth.diameter_m, 0.05),
         heat_release_kw=truth.heat_release_kw,
     )

@@ -152,3 +152,21 @@ def test_integrator_matches_the_analytic_slab(monkeypatch):
     kappa = 0.8 * 600.0 / LAMBDA
     assert tr[0] == pytest.approx(np.exp(-kappa * s), rel=1e-5)
     assert rad[0] == pytest.approx(TABLE.raw(1500.0) * (1 - np.exp(-kappa * s)), rel=1e-5)
+
+
+def test_spectral_soot_absorption_has_the_given_planck_mean():
+    # Reference: the Planck mean of kappa = a / lambda integrated numerically,
+    # int kappa B dlambda / int B dlambda, must give back the total coefficient.
+    from scenes.flame_field import spectral_soot_absorption
+
+    c1, c2 = 1.191042e-16, 1.438777e-2  # 2 h c^2 (W m^2 / sr), h c / k (m K)
+    t = 1373.15
+    lam = np.geomspace(50e-9, 2e-3, 400_000)
+    planck = c1 / lam**5 / np.expm1(c2 / (lam * t))
+    kappa_600 = spectral_soot_absorption(0.8, t, 600.0)
+    a = kappa_600 * 600e-9
+    mean = np.trapezoid(a / lam * planck, lam) / np.trapezoid(planck, lam)
+    assert mean == pytest.approx(0.8, rel=2e-3)
+    assert kappa_600 == pytest.approx(0.8 * 4.56, rel=0.01)  # visible soot is far more opaque
+    with pytest.raises(ValueError, match="soot absorption"):
+        spectral_soot_absorption(0.8, -1.0, 600.0)
