@@ -67,9 +67,7 @@ def test_infrared_truth_is_the_burning_temperature_rule(world):
     chain = InfraredChain(world, "heliv", _NOMINAL, np.random.default_rng(1), supersample=_S)
     try:
         frame = world.render(chain._r, "heliv", "ir", rgb=False, depth=True, segmentation=True)
-        img = chain.camera.image_from_frame(
-            world, frame, world.sensor_pose_true("heliv", "ir")
-        )
+        img = chain.camera.image_from_frame(world, frame, world.sensor_pose_true("heliv", "ir"))
         f = chain.capture()
     finally:
         chain.close()
