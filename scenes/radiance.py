@@ -31,10 +31,14 @@ MuJoCo renders geometry; this module computes light. Per camera frame:
 5. **Flames** are ray-marched through each fire's turbulent volume up to the surface behind,
    composited over it (their emission attenuated by the air over the fire's distance).
 
-**Ground truth** (:class:`RadianceFrame`): a pixel shows fire where a flame's optical
-opacity reaches 1/2 (decision: the burning ground under the flames is char with an ember glow
-a daylight camera cannot see, ~1 % of the ground's radiance at 1100 K; real annotations mark
-the flames, so that is what the truth marks).
+**Ground truth** (:class:`RadianceFrame`): a pixel shows fire where a flame's *visible*
+opacity reaches 1/2: its optical opacity times the transmittance of the smoke on the ray
+(decisions: the burning ground under the flames is char with an ember glow a daylight camera
+cannot see, ~1 % of the ground's radiance at 1100 K, and real annotations mark the flames
+one can see, so that is what the truth marks; visible light does not cross dense smoke,
+which hides the flames from the downwind side). The smoke's transmittance is taken over the
+whole ray: for the downward views of the bench the plume, which rises from the flames' tops,
+lies in front of the flames it covers, not behind them.
 
 Stated simplifications: no shadows cast on objects by other objects (their own shading is
 ``n . s``); the isotropic sky; the ground-reflected term uses one mean albedo; Lambertian
@@ -154,8 +158,9 @@ class RadianceFrame:
         radiance: (H, W, 3) float32 raw camera RGB (:mod:`scenes.spectral`'s unit), >= 0.
         depth_m: (H, W) float32 depth along the optical axis (inf: sky).
         geom_id: (H, W) int32 geom behind each pixel (flames and smoke left out; -1: sky).
-        flame_opacity: (H, W) float32 mean optical opacity of the flames along each ray.
-        fire_truth: (H, W) bool: a flame at least half opaque in view (module docstring).
+        flame_opacity: (H, W) float32 the flames' visible opacity along each ray: their mean
+            optical opacity times the transmittance of the smoke on the ray.
+        fire_truth: (H, W) bool: a flame at least half visible (module docstring).
     """
 
     radiance: np.ndarray
@@ -630,6 +635,7 @@ class RadianceRenderer:
             tr_full = cv2.resize(tr.reshape(gshape), size, interpolation=cv2.INTER_LINEAR)
             view = out[r0:r1, c0:c1]
             view[:] = view * tr_full[..., None] + em_full.reshape(view.shape)
+            opacity[r0:r1, c0:c1] *= tr_full  # what the smoke in front lets through
         return np.maximum(out, 0.0), opacity
 
     def _smoke_source(self, fire) -> SmokeOptics | None:
@@ -838,7 +844,7 @@ class RadianceRenderer:
             setup("flame")
             for f, rect in flame_rects.items():
                 sh.set_uniforms({"fire_index": f})
-                sh.draw(rect, blend=True)
+                sh.draw(rect, blend="max")
         if smoke_rects:
             # on a grid of blocks, as the reference (the smoke is smooth at that scale)
             step = max(1, w // _SMOKE_GRID_PX)

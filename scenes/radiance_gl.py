@@ -515,7 +515,7 @@ void main() {
     vec2 uv = vec2((c.x + 0.5) / size.x, 1.0 - (c.y + 0.5) / size.y);
     vec4 g = texture(t_smoke_grid, uv);
     o_src = vec4(g.rgb, 0.0);
-    o_factor = vec4(vec3(g.a), 1.0);
+    o_factor = vec4(g.a);  // the smoke's transmittance dims the flames' visible opacity too
 }
 """
 
@@ -775,10 +775,13 @@ class GLRadianceShader:
         """Upload (or, static, reuse) a texture for ``sampler`` (see :meth:`_texture`)."""
         self._texture(name, sampler, data, kind, static=static)
 
-    def draw(self, rect: tuple[int, int, int, int] | None = None, *, blend: bool = False):
+    def draw(self, rect: tuple[int, int, int, int] | None = None, *, blend: str | None = None):
         """Run the current program over the image, or only over ``rect`` = (r0, r1, c0, c1).
 
-        ``blend``: composite the volume passes' dual-source output over what is there.
+        ``blend``: composite the volume passes' dual-source output over what is there, the
+        colour as ``src + dst * src1``; the alpha (the flames' visible opacity) as the larger
+        of the two (``"max"``: a flame pass) or as ``dst * src1`` (``"multiply"``: the smoke
+        in front dims it).
         """
         gl = _gl()
         gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, self._fbo)
@@ -790,10 +793,16 @@ class GLRadianceShader:
             r0, r1, c0, c1 = rect
             gl.glEnable(gl.GL_SCISSOR_TEST)
             gl.glScissor(c0, self.height - r1, c1 - c0, r1 - r0)  # GL rows run bottom-up
-        if blend:
+        if blend == "max":
             gl.glEnable(gl.GL_BLEND)
             gl.glBlendEquationSeparate(gl.GL_FUNC_ADD, gl.GL_MAX)
             gl.glBlendFuncSeparate(gl.GL_ONE, gl.GL_SRC1_COLOR, gl.GL_ONE, gl.GL_ONE)
+        elif blend == "multiply":
+            gl.glEnable(gl.GL_BLEND)
+            gl.glBlendEquation(gl.GL_FUNC_ADD)
+            gl.glBlendFuncSeparate(gl.GL_ONE, gl.GL_SRC1_COLOR, gl.GL_ZERO, gl.GL_SRC1_ALPHA)
+        elif blend is not None:  # pragma: no cover - the pass passes these only
+            raise ValueError(f"radiance shader: blend {blend!r}")
         else:
             gl.glDisable(gl.GL_BLEND)
         gl.glBindVertexArray(self._vao)
@@ -858,7 +867,7 @@ class GLRadianceShader:
         gl.glBindTexture(gl.GL_TEXTURE_2D, tex)
         gl.glUniform1i(self._loc("t_smoke_grid"), unit)
         self.set_uniforms({"W": self.width, "H": self.height, "grid_step": step})
-        self.draw(blend=True)
+        self.draw(blend="multiply")
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """``(radiance (H, W, 3), opacity (H, W))`` float32, row 0 at the top (waits for GL)."""

@@ -10,9 +10,10 @@ and ``scenarios.calibrate`` (``firebench calibrate``) both read these rules.
   footprint reaches :data:`BURNING_K` (flame or glowing embers; the IR chain computes that
   temperature from the world's surfaces and flames before any sensor effect).
 * **Visual pixels** (:func:`visual_fire_pixels`): with MuJoCo's lit colours, the pixel shows
-  a flame or ember geom; with the physical radiance pass, a flame at least half opaque lies
-  along the pixel's ray (:mod:`scenes.radiance`: a daylight camera cannot see the ember glow
-  under the flames, and real annotations mark the flames).
+  a flame or ember geom; with the physical radiance pass, a flame at least half visible lies
+  along the pixel's ray: its opacity times the transmittance of the smoke on the ray
+  (:mod:`scenes.radiance`: a daylight camera cannot see the ember glow under the flames nor a
+  flame behind dense smoke, and real annotations mark the flames one can see).
 * **UV readings** (:func:`uv_fire_in_view`): a point of a burning fire's flames lies inside
   the sensor's field of view and range, and a ray from the sensor reaches it (only flames
   may lie in front). The points cover each flame tongue as the world places it (its axis

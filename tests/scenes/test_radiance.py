@@ -223,6 +223,24 @@ def test_flames_are_orange_and_are_the_truth(gl_backend):
     assert not np.array_equal(frames[0].radiance, frames[1].radiance)  # flicker
 
 
+def test_smoke_in_front_of_the_flames_hides_them_from_the_truth(gl_backend, monkeypatch):
+    # Seen from downwind and above, the plume drifting towards the camera crosses the
+    # flames: their visible opacity is their opacity times the smoke's transmittance, so
+    # with the smoke it is nowhere larger and somewhere clearly smaller than without.
+    world = _world(fires=(FireConfig("f", (100.0, 100.0), 2.0),), wind_m_s=(4.0, 0.0))
+    rr = RadianceRenderer(world, NIKON_D5100, rng=np.random.default_rng(4), method="numpy")
+    _look(world, (100.0, 100.0, 1.0), (115.0, 100.0, 10.0))
+    with SceneRenderer(world.model, *_PX) as r:
+        smoky = rr.render(r, "heliv", "visual")
+        monkeypatch.setattr(RadianceRenderer, "_smoke_source", lambda self, fire: None)
+        clear = rr.render(r, "heliv", "visual")
+    assert clear.fire_truth.sum() > 50
+    assert np.all(smoky.flame_opacity <= clear.flame_opacity + 1e-6)
+    assert (clear.flame_opacity - smoky.flame_opacity).max() > 0.1
+    assert smoky.fire_truth.sum() < clear.fire_truth.sum()
+    assert not np.any(smoky.fire_truth & ~clear.fire_truth)
+
+
 def test_same_seed_same_image(gl_backend):
     out = []
     for _ in range(2):
