@@ -82,6 +82,7 @@ from scenes.landcover import SURFACES, LandCoverClass
 from sensors.calibration import Calibration, OutcomeTally, save_calibration
 from sensors.chains import RENDERINGS, InfraredChain, VisualChain
 from sensors.infrared import InfraredCameraModel, supersampled_intrinsics
+from sensors.segmentation import RULES as COLOUR_RULES
 from sensors.segmentation import (
     FlickerBuffer,
     segment_ir,
@@ -131,8 +132,14 @@ class ReferenceSet:
     visual_px: tuple[int, int] = (320, 240)
     ir_px: tuple[int, int] = (320, 240)
     visual_rendering: str = "lit_colours"
+    visual_rule: str = "chen"
 
     def __post_init__(self) -> None:
+        if self.visual_rule not in COLOUR_RULES:
+            raise ValueError(
+                f"reference set: visual_rule must be one of {COLOUR_RULES}, "
+                f"got {self.visual_rule!r}"
+            )
         if self.visual_rendering not in RENDERINGS:
             raise ValueError(
                 f"reference set: visual_rendering must be one of {RENDERINGS}, "
@@ -370,7 +377,7 @@ def run_calibration(
                     if j:
                         world.advance_to(world.time_s + 1.0 / ref.visual_rate_hz)
                     frame = vis_chain.capture()
-                    seg = segment_visual(frame.image, buffer)
+                    seg = segment_visual(frame.image, buffer, rule=ref.visual_rule)
                 truth_vis = frame.truth
                 # range: to the nearest fire pixel in view, else to the target
                 rng_m = float(np.linalg.norm(target - frame.pose_true.position_m))

@@ -456,6 +456,8 @@ def _calibrate(args: argparse.Namespace) -> int:
         ref = replace(ref, camera_views=args.views, uv_readings=2 * args.views)
     if args.rendering is not None:
         ref = replace(ref, visual_rendering=args.rendering)
+    if args.visual_rule is not None:
+        ref = replace(ref, visual_rule=args.visual_rule)
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
     with claim_output(args.out, "calibrate") as claim:
         run = run_calibration(ref, seed=args.seed, progress=say)
@@ -513,6 +515,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--rendering",
         choices=("lit_colours", "physical"),
         help="the visual camera's rendering (default: the reference set's, lit_colours)",
+    )
+    cal.add_argument(
+        "--visual-rule",
+        choices=("chen", "chen_daylight", "celik"),
+        help="the visual segmenter's fire-colour rule (default: chen)",
     )
     cal.add_argument("--quick", action="store_true", help="one world, a few views (a smoke test)")
     cal.add_argument("--quiet", action="store_true", help="no progress messages")

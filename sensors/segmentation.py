@@ -74,7 +74,7 @@ _YCBCR_MATRIX = np.array(
 )
 _YCBCR_OFFSET = np.array([16.0, 128.0, 128.0], dtype=np.float32)
 
-RULES = ("chen", "celik")
+RULES = ("chen", "chen_daylight", "celik")
 """The fire-colour rules :func:`fire_colour_mask` knows."""
 
 FLICKER_SUPPORTS = ("region", "pixel")
@@ -574,6 +574,36 @@ def chen_fire_mask(
     return out
 
 
+def chen_daylight_fire_mask(
+    rgb: np.ndarray,
+    *,
+    red_threshold: float = _CHEN_RED_THRESHOLD,
+    saturation_threshold: float = _CHEN_SATURATION_THRESHOLD,
+) -> np.ndarray:
+    """Chen et al.'s rules 2 and 3 without rule 1's absolute red threshold.
+
+    Rule 1 (``R > R_T``) assumes the flames are among the brightest pixels of the frame, as in
+    video exposed for them. A camera metered on sunlit ground (ISO 12232) sees the flames of a
+    small fire in daylight as mid-tones: on the physically rendered reference views
+    (``firebench calibrate --rendering physical``, 1-3 m fires at 30-190 m) the median true
+    fire pixel reads R = 92 and two thirds of them fail rule 1, while nearly all keep
+    ``R >= G > B`` and a high saturation. Rule 3 (``S >= (255 - R) S_T / R_T``) still asks
+    for more saturation the darker the red (93 % at ``R = 60``) and, since ``S <= 100``,
+    admits no pixel below ``R = 255 - 100 R_T / S_T`` (47 at the defaults): that is what
+    rejects soil, dry grass and dark noise. Same parameters as :func:`chen_fire_mask`;
+    ``R_T`` only scales rule 3.
+    """
+    rgb = _check_rgb("rgb", rgb)
+    r_t = _check_real("red_threshold", red_threshold, 0.0, 255.0, open_lo=True, open_hi=True)
+    s_t = _check_real("saturation_threshold", saturation_threshold, 0.0, 100.0)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    out = (r >= g) & (g > b)  # rule 2 (B the minimum, R + G + B > 0)
+    rf = r.astype(np.float32)
+    total = rf + g + b.astype(np.float32)
+    out &= (100.0 * r_t) * (total - 3.0 * b) >= (s_t * (255.0 - rf)) * total  # rule 3
+    return out
+
+
 def rgb_to_ycbcr(rgb: np.ndarray) -> np.ndarray:
     """ITU-R BT.601 studio-range YCbCr of an 8-bit RGB image (the conversion Celik uses).
 
@@ -616,7 +646,11 @@ def celik_fire_mask(rgb: np.ndarray, *, tau: float = _CELIK_TAU) -> np.ndarray:
     return (y > cb) & (cr > cb) & (np.abs(cb - cr) >= tau) & (y > y_m) & (cb < cb_m) & (cr > cr_m)
 
 
-_RULE_FUNCS = {"chen": chen_fire_mask, "celik": celik_fire_mask}
+_RULE_FUNCS = {
+    "chen": chen_fire_mask,
+    "chen_daylight": chen_daylight_fire_mask,
+    "celik": celik_fire_mask,
+}
 
 
 def fire_colour_mask(rgb: np.ndarray, rule: str = "chen", **params: Any) -> np.ndarray:
@@ -624,9 +658,10 @@ def fire_colour_mask(rgb: np.ndarray, rule: str = "chen", **params: Any) -> np.n
 
     Args:
         rgb: (H, W, 3) uint8.
-        rule: ``"chen"`` (:func:`chen_fire_mask`) or ``"celik"`` (:func:`celik_fire_mask`).
+        rule: ``"chen"`` (:func:`chen_fire_mask`), ``"chen_daylight"``
+            (:func:`chen_daylight_fire_mask`) or ``"celik"`` (:func:`celik_fire_mask`).
         **params: the rule's thresholds (``red_threshold``, ``saturation_threshold`` for
-            Chen; ``tau`` for Celik).
+            both Chen rules; ``tau`` for Celik).
 
     Returns:
         (H, W) bool, True where fire-coloured.
@@ -640,7 +675,8 @@ def fire_colour_mask(rgb: np.ndarray, rule: str = "chen", **params: Any) -> np.n
     try:
         return func(rgb, **params)
     except TypeError:
-        known = {"chen": "red_threshold, saturation_threshold", "celik": "tau"}[rule]
+        chen = "red_threshold, saturation_threshold"
+        known = {"chen": chen, "chen_daylight": chen, "celik": "tau"}[rule]
         raise SensorError(
             f"params: {sorted(params)} are not all parameters of rule {rule!r} (known: {known})"
         ) from None

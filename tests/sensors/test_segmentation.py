@@ -423,6 +423,28 @@ def test_chen_rule_at_its_documented_thresholds():
     assert not chen((200, 150, 90), red_threshold=200.0)
 
 
+def test_chen_daylight_rule_drops_only_the_absolute_red_threshold():
+    from sensors.segmentation import chen_daylight_fire_mask
+
+    def day(colour, **kw):
+        return bool(chen_daylight_fire_mask(np.array([[colour]], np.uint8), **kw)[0, 0])
+
+    # a mid-tone daylight flame: R = 92 fails Chen's rule 1, passes rules 2 and 3
+    # (S = 1 - 12 / 143 = 91.6 % >= 163 * 60 / 125 = 78.2 %)
+    assert day((92, 47, 4)) and not chen_fire_mask(np.array([[(92, 47, 4)]], np.uint8))[0, 0]
+    assert not day((92, 60, 20))  # S = 65.2 % < 78.2 %: too washed out for its darkness
+    # rule 3's implicit floor: no pixel below R = 255 - 100 R_T / S_T = 46.7
+    assert not day((46, 1, 0)) and day((48, 1, 0))
+    assert not day((140, 110, 80)) and not day((200, 210, 20))  # soil; rule 2
+    rng = np.random.default_rng(0)
+    img = rng.integers(0, 256, (64, 64, 3), dtype=np.uint8)
+    chen = chen_fire_mask(img)
+    # wherever R > R_T the two rules agree; the daylight rule only adds darker pixels
+    bright = img[..., 0] > 125
+    assert np.array_equal(chen_daylight_fire_mask(img)[bright], chen[bright])
+    assert np.all(chen_daylight_fire_mask(img) >= chen)
+
+
 def test_celik_rule_ycbcr_conversion_and_tau():
     ycc = rgb_to_ycbcr(np.array([[[255, 255, 255], [0, 0, 0], [255, 0, 0]]], np.uint8))[0]
     np.testing.assert_allclose(ycc[0], [235.0, 128.0, 128.0], atol=0.1)
