@@ -101,6 +101,21 @@ def test_calibrate_quick_writes_a_valid_calibration(tmp_path, capsys, gl_backend
     assert "Table 1" in text and "visual" in text
 
 
+def test_calibrate_runs_the_physical_visual_chain(tmp_path, gl_backend):
+    from sensors.calibration import load_calibration
+
+    out = tmp_path / "cal"
+    args = ["calibrate", "--quick", "--quiet", "--views", "4", "--out", str(out)]
+    args += ["--rendering", "physical", "--visual-rule", "chen_daylight"]
+    assert main(args) == 0
+    cal = load_calibration(out / "calibration.json")
+    ref = cal.meta["reference_set"]
+    assert ref["visual_rendering"] == "physical" and ref["visual_rule"] == "chen_daylight"
+    assert cal.visual.n == 4
+    with pytest.raises(SystemExit):  # argparse names the bad choice
+        main(["calibrate", "--quick", "--rendering", "raytraced", "--out", str(out)])
+
+
 def test_bench_sensors_reports_each_chain(tmp_path, gl_backend):
     path = tmp_path / "s.json"
     assert main(["bench", "sensors", "--repeats", "1", "--json", str(path)]) == 0
