@@ -74,7 +74,7 @@ _YCBCR_MATRIX = np.array(
 )
 _YCBCR_OFFSET = np.array([16.0, 128.0, 128.0], dtype=np.float32)
 
-RULES = ("chen", "chen_daylight", "celik")
+RULES = ("chen", "chen_daylight", "chen_local", "celik")
 """The fire-colour rules :func:`fire_colour_mask` knows."""
 
 FLICKER_SUPPORTS = ("region", "pixel")
@@ -604,6 +604,67 @@ def chen_daylight_fire_mask(
     return out
 
 
+#: The local-contrast rule's defaults (:func:`chen_local_fire_mask`), levels of 255: four
+#: standard deviations of the bundled visual camera's temporal noise on the ground, measured
+#: on its physically rendered reference views (R 2.6, B 2.9 levels: ``4 * 2.6``, and
+#: ``4 * sqrt(2.6^2 + 2.9^2)`` for the difference of two channels).
+_LOCAL_RED_GAIN = 10.0
+_LOCAL_RED_OVER_BLUE = 16.0
+_LOCAL_WINDOW_PX = 21
+
+
+def chen_local_fire_mask(
+    rgb: np.ndarray,
+    *,
+    red_threshold: float = _CHEN_RED_THRESHOLD,
+    saturation_threshold: float = _CHEN_SATURATION_THRESHOLD,
+    red_gain: float = _LOCAL_RED_GAIN,
+    red_over_blue: float = _LOCAL_RED_OVER_BLUE,
+    window_px: int = _LOCAL_WINDOW_PX,
+) -> np.ndarray:
+    """:func:`chen_daylight_fire_mask`, or a pixel redder than its surroundings as a flame makes it.
+
+    A flame that covers part of a pixel, or is seen through thin smoke, adds its light to what
+    lies behind it; that light is a ~1400 K black body's, whose red in the white-balanced
+    camera is tens of times its blue. Such a pixel need not look fire-coloured itself (a
+    flame over grass mixes to a dull olive-orange that fails Chen's saturation rule), but
+    against the mean ``m`` of a ``window_px`` box around it (a local background wider than the
+    small flames it is for) it gains red and not blue::
+
+        R - m_R >= red_gain,   (R - m_R) - (B - m_B) >= red_over_blue,   R >= G.
+
+    A sunlit or white object brightens all channels and fails the second test; a static
+    orange object larger than the window has no contrast inside it, and the flicker test
+    (:func:`segment_visual`) rejects the edges of smaller ones. Measured on physically
+    rendered reference views of other seeds than ``firebench calibrate``'s: frames with fire
+    detected rose from 74-79 % (``chen_daylight``) to 92-94 %, with false frames at 0-2 %.
+
+    Args:
+        rgb: (H, W, 3) uint8.
+        red_threshold: Chen's ``R_T`` (:func:`chen_daylight_fire_mask`).
+        saturation_threshold: Chen's ``S_T``.
+        red_gain: the red excess over the local mean, levels (>= 0).
+        red_over_blue: the red excess less the blue excess, levels (>= 0).
+        window_px: the local box's side, pixels (odd, >= 3).
+
+    Returns:
+        (H, W) bool, True where fire-coloured.
+    """
+    out = chen_daylight_fire_mask(
+        rgb, red_threshold=red_threshold, saturation_threshold=saturation_threshold
+    )
+    gain = _check_real("red_gain", red_gain, 0.0, 255.0)
+    over = _check_real("red_over_blue", red_over_blue, 0.0, 255.0)
+    win = _check_int("window_px", window_px, 3)
+    if win % 2 == 0:
+        raise SensorError(f"window_px: must be odd, got {window_px!r}")
+    x = rgb.astype(np.float32)
+    m = cv2.blur(x, (win, win), borderType=cv2.BORDER_REFLECT)
+    d_r = x[..., 0] - m[..., 0]
+    out |= (d_r >= gain) & (d_r - (x[..., 2] - m[..., 2]) >= over) & (x[..., 0] >= x[..., 1])
+    return out
+
+
 def rgb_to_ycbcr(rgb: np.ndarray) -> np.ndarray:
     """ITU-R BT.601 studio-range YCbCr of an 8-bit RGB image (the conversion Celik uses).
 
@@ -649,6 +710,7 @@ def celik_fire_mask(rgb: np.ndarray, *, tau: float = _CELIK_TAU) -> np.ndarray:
 _RULE_FUNCS = {
     "chen": chen_fire_mask,
     "chen_daylight": chen_daylight_fire_mask,
+    "chen_local": chen_local_fire_mask,
     "celik": celik_fire_mask,
 }
 
@@ -659,9 +721,11 @@ def fire_colour_mask(rgb: np.ndarray, rule: str = "chen", **params: Any) -> np.n
     Args:
         rgb: (H, W, 3) uint8.
         rule: ``"chen"`` (:func:`chen_fire_mask`), ``"chen_daylight"``
-            (:func:`chen_daylight_fire_mask`) or ``"celik"`` (:func:`celik_fire_mask`).
+            (:func:`chen_daylight_fire_mask`), ``"chen_local"`` (:func:`chen_local_fire_mask`)
+            or ``"celik"`` (:func:`celik_fire_mask`).
         **params: the rule's thresholds (``red_threshold``, ``saturation_threshold`` for
-            both Chen rules; ``tau`` for Celik).
+            the Chen rules, with ``red_gain``, ``red_over_blue``, ``window_px`` for
+            ``chen_local``; ``tau`` for Celik).
 
     Returns:
         (H, W) bool, True where fire-coloured.
@@ -676,7 +740,8 @@ def fire_colour_mask(rgb: np.ndarray, rule: str = "chen", **params: Any) -> np.n
         return func(rgb, **params)
     except TypeError:
         chen = "red_threshold, saturation_threshold"
-        known = {"chen": chen, "chen_daylight": chen, "celik": "tau"}[rule]
+        local = chen + ", red_gain, red_over_blue, window_px"
+        known = {"chen": chen, "chen_daylight": chen, "chen_local": local, "celik": "tau"}[rule]
         raise SensorError(
             f"params: {sorted(params)} are not all parameters of rule {rule!r} (known: {known})"
         ) from None

@@ -445,6 +445,34 @@ def test_chen_daylight_rule_drops_only_the_absolute_red_threshold():
     assert np.all(chen_daylight_fire_mask(img) >= chen)
 
 
+def test_chen_local_rule_finds_flame_light_added_to_its_background():
+    from sensors.segmentation import chen_daylight_fire_mask, chen_local_fire_mask
+
+    grass = np.full((64, 64, 3), (70, 90, 50), np.uint8)
+    # a 3 x 3 patch where a flame covers half of each pixel: (grass + flame) / 2, a dull
+    # olive-orange that is not fire-coloured by itself (rule 3 fails) ...
+    mixed = grass.copy()
+    mixed[30:33, 30:33] = (81, 69, 27)  # half of (92, 47, 4) over half of the grass
+    assert not chen_daylight_fire_mask(mixed)[30:33, 30:33].any()
+    # ... but redder than its surroundings: +11 red, -23 blue against the local mean
+    got = chen_local_fire_mask(mixed)
+    assert got[30:33, 30:33].all() and got.sum() == 9
+    # a sunlit white patch brightens every channel: no red over blue
+    white = grass.copy()
+    white[30:33, 30:33] = (120, 140, 100)
+    assert not chen_local_fire_mask(white).any()
+    # a uniform orange field has no local contrast: only its own colour can pass
+    orange = np.full((64, 64, 3), (90, 80, 60), np.uint8)
+    assert not chen_local_fire_mask(orange).any()
+    # the thresholds: a red gain just under red_gain fails
+    weak = grass.copy()
+    weak[30:33, 30:33] = (79, 70, 30)  # +8.8 red against the mean (the patch is in it)
+    assert not chen_local_fire_mask(weak)[30:33, 30:33].any()
+    assert chen_local_fire_mask(weak, red_gain=5.0)[30:33, 30:33].all()
+    with pytest.raises(SensorError, match="window_px"):
+        chen_local_fire_mask(grass, window_px=20)
+
+
 def test_celik_rule_ycbcr_conversion_and_tau():
     ycc = rgb_to_ycbcr(np.array([[[255, 255, 255], [0, 0, 0], [255, 0, 0]]], np.uint8))[0]
     np.testing.assert_allclose(ycc[0], [235.0, 128.0, 128.0], atol=0.1)
