@@ -85,6 +85,7 @@ from sensors.infrared import InfraredCameraModel, supersampled_intrinsics
 from sensors.segmentation import RULES as COLOUR_RULES
 from sensors.segmentation import (
     FlickerBuffer,
+    chen_local_params,
     segment_ir,
     segment_visual,
     select_ir_frame_threshold,
@@ -133,6 +134,8 @@ class ReferenceSet:
     ir_px: tuple[int, int] = (320, 240)
     visual_rendering: str = "lit_colours"
     visual_rule: str = "chen"
+    visual_training_views: int = 300
+    visual_target_frame_fpr: float = 0.03
 
     def __post_init__(self) -> None:
         if self.visual_rule not in COLOUR_RULES:
@@ -284,6 +287,80 @@ def _ir_training_frames(
     return frames
 
 
+#: The sensitivities tried for ``chen_local`` (noise deviations of its contrast thresholds).
+VISUAL_SENSITIVITIES = tuple(3.0 + 0.5 * i for i in range(11))
+
+
+def _visual_training(
+    ref: ReferenceSet, seed: int, say: Callable[[str], None]
+) -> tuple[float, list[dict]]:
+    """Train ``chen_local``'s sensitivity on fields of its own at the target frame P_F.
+
+    The training fields are the IR training fields' recipe and seeds (disjoint from the
+    reference worlds), rebuilt for the visual camera alone with their own view and noise
+    streams. Each view's burst is segmented at every sensitivity of
+    :data:`VISUAL_SENSITIVITIES`; the most sensitive one whose false-frame rate over the
+    fire-free views is at most ``visual_target_frame_fpr`` wins (Neyman-Pearson, as the IR
+    threshold: Table 1's 3 %), else the least sensitive.
+
+    Returns:
+        the chosen sensitivity (noise deviations) and the curve (per sensitivity: frame P_D
+        and P_F on the training views).
+    """
+    n_worlds = max(1, ref.ir_training_worlds)
+    r_views = np.random.default_rng([seed, 9])
+    hits = np.zeros((0, len(VISUAL_SENSITIVITIES)), bool)
+    in_view: list[bool] = []
+    for w in range(n_worlds):
+        world_seed = seed * 1000 + 500 + w  # the IR training fields
+        world = build_world(
+            reference_world_config(ref, world_seed), np.random.default_rng(world_seed)
+        )
+        _park(world, "marvin")
+        with VisualChain(
+            world,
+            "heliv",
+            np.random.default_rng([seed, 10, w]),
+            rendering=ref.visual_rendering,
+            radiance_rng=np.random.default_rng([seed, 11, w]),
+        ) as chain:
+            done = 0
+            while done < math.ceil(ref.visual_training_views / n_worlds):
+                if _camera_view(world, ref, r_views) is None:
+                    continue
+                done += 1
+                chain.reset()
+                frames = []
+                for j in range(ref.visual_frames):
+                    if j:
+                        world.advance_to(world.time_s + 1.0 / ref.visual_rate_hz)
+                    f = chain.capture()
+                    frames.append(f.image)
+                row = []
+                for k in VISUAL_SENSITIVITIES:
+                    buffer = FlickerBuffer(ref.visual_frames)
+                    params = chen_local_params(k)
+                    for img in frames:
+                        seg = segment_visual(img, buffer, rule="chen_local", colour_params=params)
+                    row.append(bool(seg.any()))
+                hits = np.vstack([hits, np.array(row)[None, :]])
+                in_view.append(bool(f.truth.any()))
+        say(f"visual training field {w + 1}/{n_worlds}: {done} views")
+    fire = np.array(in_view, bool)
+    curve = []
+    for i, k in enumerate(VISUAL_SENSITIVITIES):
+        p_d = float(hits[fire, i].mean()) if fire.any() else None
+        p_f = float(hits[~fire, i].mean()) if (~fire).any() else None
+        curve.append({"sigmas": k, "p_d": p_d, "p_f": p_f})
+    ok = [
+        c["sigmas"]
+        for c in curve
+        if c["p_f"] is not None and c["p_f"] <= ref.visual_target_frame_fpr
+    ]
+    chosen = min(ok) if ok else VISUAL_SENSITIVITIES[-1]
+    return chosen, curve
+
+
 @dataclass
 class CalibrationRun:
     """What a calibration measured, with its reference set and timings."""
@@ -315,6 +392,13 @@ def run_calibration(
     # which a real tube (integrating the whole field of view) never does (sensors.uv)
     uv_model = UVDetectorModel(flame_sampling="aimed")
     ir_model = InfraredCameraModel()
+    visual_params: dict = {}
+    visual_training = None
+    if ref.visual_rule == "chen_local":  # the one rule with a sensitivity to train
+        sigmas, curve = _visual_training(ref, seed, say)
+        visual_params = chen_local_params(sigmas)
+        visual_training = {"sigmas": sigmas, "params": visual_params, "curve": curve}
+        say(f"visual sensitivity: {sigmas:g} noise deviations")
     for w in range(ref.worlds):
         config = reference_world_config(ref, seed * 1000 + w)
         # UV readings and camera views each get their own copy of the world, so neither's
@@ -377,7 +461,9 @@ def run_calibration(
                     if j:
                         world.advance_to(world.time_s + 1.0 / ref.visual_rate_hz)
                     frame = vis_chain.capture()
-                    seg = segment_visual(frame.image, buffer, rule=ref.visual_rule)
+                    seg = segment_visual(
+                        frame.image, buffer, rule=ref.visual_rule, colour_params=visual_params
+                    )
                 truth_vis = frame.truth
                 # range: to the nearest fire pixel in view, else to the target
                 rng_m = float(np.linalg.norm(target - frame.pose_true.position_m))
@@ -419,6 +505,9 @@ def run_calibration(
             "ir_threshold_counts": None if threshold is None else int(threshold),
             "ir_training_frames": n_train,
             "ir_training_worlds": max(1, ref.ir_training_worlds),
+            "visual_rule": ref.visual_rule,
+            "visual_colour_params": visual_params,
+            "visual_training": visual_training,
             "models": {
                 "uv": _jsonable(uv_model),
                 "ir": _jsonable(ir_model),

@@ -451,6 +451,7 @@ def _calibrate(args: argparse.Namespace) -> int:
             uv_readings=40,
             ir_training_worlds=1,
             ir_training_views=12,
+            visual_training_views=12,
         )
     if args.views is not None:
         ref = replace(ref, camera_views=args.views, uv_readings=2 * args.views)

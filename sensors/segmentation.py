@@ -611,6 +611,22 @@ def chen_daylight_fire_mask(
 _LOCAL_RED_GAIN = 10.0
 _LOCAL_RED_OVER_BLUE = 16.0
 _LOCAL_WINDOW_PX = 21
+#: The bundled visual camera's temporal noise in R and B on the ground, levels of 255
+#: (measured on its physically rendered reference views: the per-pixel frame-to-frame
+#: differences' median std over sqrt(2)).
+LOCAL_NOISE_LEVELS = (2.6, 2.9)
+
+
+def chen_local_params(sigmas: float) -> dict[str, float]:
+    """:func:`chen_local_fire_mask`'s two contrast thresholds at ``sigmas`` noise deviations.
+
+    ``red_gain = k sigma_R`` and ``red_over_blue = k sqrt(sigma_R^2 + sigma_B^2)`` with the
+    camera's noise :data:`LOCAL_NOISE_LEVELS`: one sensitivity to train (``firebench
+    calibrate``) instead of two thresholds.
+    """
+    k = _check_real("sigmas", sigmas, 0.0, 100.0, open_lo=True)
+    s_r, s_b = LOCAL_NOISE_LEVELS
+    return {"red_gain": k * s_r, "red_over_blue": k * math.hypot(s_r, s_b)}
 
 
 def chen_local_fire_mask(

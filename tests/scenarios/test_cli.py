@@ -106,12 +106,20 @@ def test_calibrate_runs_the_physical_visual_chain(tmp_path, gl_backend):
 
     out = tmp_path / "cal"
     args = ["calibrate", "--quick", "--quiet", "--views", "4", "--out", str(out)]
-    args += ["--rendering", "physical", "--visual-rule", "chen_daylight"]
+    args += ["--rendering", "physical", "--visual-rule", "chen_local"]
     assert main(args) == 0
     cal = load_calibration(out / "calibration.json")
     ref = cal.meta["reference_set"]
-    assert ref["visual_rendering"] == "physical" and ref["visual_rule"] == "chen_daylight"
+    assert ref["visual_rendering"] == "physical" and ref["visual_rule"] == "chen_local"
     assert cal.visual.n == 4
+    # chen_local's sensitivity is trained on fields of its own: the most sensitive one whose
+    # false-frame rate meets the target (or the least sensitive), and its thresholds used
+    train = cal.meta["visual_training"]
+    ok = [c["sigmas"] for c in train["curve"] if c["p_f"] is not None and c["p_f"] <= 0.03]
+    assert train["sigmas"] == (min(ok) if ok else train["curve"][-1]["sigmas"])
+    from sensors.segmentation import chen_local_params
+
+    assert cal.meta["visual_colour_params"] == pytest.approx(chen_local_params(train["sigmas"]))
     with pytest.raises(SystemExit):  # argparse names the bad choice
         main(["calibrate", "--quick", "--rendering", "raytraced", "--out", str(out)])
 
