@@ -389,10 +389,14 @@ def _calibration(s: Scenario):
         raise ScenarioError(f"{s.source or s.name}: fuser.calibration: {exc}") from exc
 
 
-def _segmenter_threshold(s: Scenario) -> int | None:
-    cal = _calibration(s)
+def _segmenter_kwargs(cal) -> dict:
+    """What a calibration trained for the segmenter: the IR threshold, the visual rule."""
     thr = None if cal is None else cal.meta.get("ir_threshold_counts")
-    return None if thr is None else int(thr)
+    out: dict = {"ir_threshold_counts": None if thr is None else int(thr)}
+    if cal is not None and cal.meta.get("visual_rule"):
+        out["visual_rule"] = str(cal.meta["visual_rule"])
+        out["visual_colour_params"] = dict(cal.meta.get("visual_colour_params") or {})
+    return out
 
 
 def plugin_classes(
@@ -409,19 +413,17 @@ def plugin_classes(
 def make_segmenter(s: Scenario | None, segmenter: str | None = None) -> Segmenter:
     """The segmenter of a scenario's mission (or ``segmenter``'s import path).
 
-    Constructed with the trained IR threshold of the scenario's calibration (of the reference
-    calibration when ``s`` is None).
+    Constructed with what the scenario's calibration trained (of the reference calibration
+    when ``s`` is None): the IR threshold and, when it has them, the visual rule and its
+    colour parameters.
     """
     if s is None:
         seg_cls = load_plugin(segmenter, Segmenter) if segmenter else ThresholdSegmenter
         cal = load_calibration(REFERENCE_CALIBRATION) if REFERENCE_CALIBRATION.is_file() else None
-        thr = None if cal is None else cal.meta.get("ir_threshold_counts")
-        return construct_plugin(
-            seg_cls, segmenter, ir_threshold_counts=None if thr is None else int(thr)
-        )
+        return construct_plugin(seg_cls, segmenter, **_segmenter_kwargs(cal))
     seg_cls, _ = plugin_classes(s, segmenter, None)
     return construct_plugin(
-        seg_cls, segmenter or s.fuser.segmenter, ir_threshold_counts=_segmenter_threshold(s)
+        seg_cls, segmenter or s.fuser.segmenter, **_segmenter_kwargs(_calibration(s))
     )
 
 

@@ -8,7 +8,8 @@ protocols, and the bundled :class:`ThresholdSegmenter` and :class:`GridFuser` im
 the same way a user's class would.
 
 **Segmenter** (constructed as ``Name(ir_threshold_counts=...)``, the calibration's trained IR
-threshold or None; it should accept and may ignore other keywords):
+threshold or None, plus ``visual_rule=..., visual_colour_params=...`` when the calibration
+trained the visual rule's operating point; it should accept and may ignore other keywords):
 
 * ``segment_ir(counts) -> mask``: (H, W) uint16 14-bit IR counts to an (H, W) bool fire mask;
 * ``segment_visual(rgb) -> mask``: (H, W, 3) uint8 sRGB to an (H, W) bool mask. It is called
@@ -96,7 +97,9 @@ class ThresholdSegmenter:
     """firebench's segmentation (:mod:`sensors.segmentation`) behind the protocol.
 
     IR: the trained count threshold (the calibration's ``ir_threshold_counts``), Otsu's
-    fallback when None. Visual: the fire-colour rule with the Phillips-style flicker buffer.
+    fallback when None. Visual: the fire-colour rule (the calibration's ``visual_rule`` and
+    its trained ``visual_colour_params`` when it has them) with the Phillips-style flicker
+    buffer.
     """
 
     def __init__(
@@ -104,11 +107,13 @@ class ThresholdSegmenter:
         ir_threshold_counts: int | None = None,
         visual_rule: str = "chen",
         flicker_frames: int = 10,
+        visual_colour_params: dict | None = None,
         **_: Any,
     ) -> None:
         """Keep the threshold and the visual rule; the flicker buffer starts empty."""
         self.ir_threshold_counts = ir_threshold_counts
         self.visual_rule = visual_rule
+        self.visual_colour_params = dict(visual_colour_params or {})
         self.flicker_frames = flicker_frames
         self._buffer = FlickerBuffer(flicker_frames)
 
@@ -123,11 +128,19 @@ class ThresholdSegmenter:
 
     def segment_visual(self, rgb: np.ndarray) -> np.ndarray:
         """Colour and flicker (:func:`sensors.segmentation.segment_visual`)."""
-        return segment_visual(rgb, self._buffer, rule=self.visual_rule)
+        return segment_visual(
+            rgb, self._buffer, rule=self.visual_rule, colour_params=self.visual_colour_params
+        )
 
     def segment_still(self, rgb: np.ndarray) -> np.ndarray:
         """A photograph with no history: the colour rule and the clean-up, no flicker test."""
-        return segment_visual(rgb, None, rule=self.visual_rule, require_flicker=False)
+        return segment_visual(
+            rgb,
+            None,
+            rule=self.visual_rule,
+            require_flicker=False,
+            colour_params=self.visual_colour_params,
+        )
 
     def reset(self) -> None:
         """A new view: empty the flicker buffer."""

@@ -184,3 +184,31 @@ def test_a_constructor_that_raises_is_the_plugins_fault(tmp_path, monkeypatch):
         construct_plugin(Broken, "my.mod:Broken", ir_threshold_counts=None)
     with pytest.raises(KeyError):  # a bundled class's failure is firebench's own defect
         construct_plugin(Broken, None, ir_threshold_counts=None)
+
+
+def test_a_calibration_that_trained_the_visual_rule_configures_the_segmenter(tmp_path):
+    import dataclasses
+
+    import numpy as np
+
+    from sensors.calibration import save_calibration
+    from sensors.segmentation import FlickerBuffer, chen_local_params, segment_visual
+
+    ref = load_calibration(REFERENCE_CALIBRATION)
+    assert "visual_rule" not in ref.meta or not ref.meta["visual_rule"]  # lit: Chen as before
+    params = chen_local_params(5.0)
+    meta = dict(ref.meta, visual_rule="chen_local", visual_colour_params=params)
+    path = tmp_path / "calibration.json"
+    save_calibration(dataclasses.replace(ref, meta=meta), path)
+    s = prepare("paper_field_test", quick=True)
+    s = dataclasses.replace(s, fuser=dataclasses.replace(s.fuser, calibration=str(path)))
+    seg, _, _ = make_plugins(s, GridGeometry.flat((100.0, 100.0), 1.0, (20, 30)))
+    assert seg.visual_rule == "chen_local" and seg.visual_colour_params == pytest.approx(params)
+    assert seg.ir_threshold_counts == ref.meta["ir_threshold_counts"]
+    # and it segments with them: the same masks as the function called directly
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 256, (10, 48, 64, 3), dtype=np.uint8)
+    buf = FlickerBuffer(seg.flicker_frames)
+    for f in frames:
+        want = segment_visual(f, buf, rule="chen_local", colour_params=params)
+        assert np.array_equal(seg.segment_visual(f), want)
