@@ -255,6 +255,14 @@ def _camera_view(world: World, ref: ReferenceSet, rng: np.random.Generator) -> n
     return target
 
 
+def _training_world(ref: ReferenceSet, seed: int, w: int) -> World:
+    """Training field ``w``: the reference recipe on a seed disjoint from the reference worlds'."""
+    world_seed = seed * 1000 + 500 + w
+    world = build_world(reference_world_config(ref, world_seed), np.random.default_rng(world_seed))
+    _park(world, "marvin")
+    return world
+
+
 def _ir_training_frames(
     ref: ReferenceSet,
     seed: int,
@@ -267,11 +275,7 @@ def _ir_training_frames(
     frames: list[tuple[np.ndarray, np.ndarray]] = []
     n_worlds = max(1, ref.ir_training_worlds)
     for w in range(n_worlds):
-        world_seed = seed * 1000 + 500 + w  # disjoint from the reference worlds' seeds
-        world = build_world(
-            reference_world_config(ref, world_seed), np.random.default_rng(world_seed)
-        )
-        _park(world, "marvin")
+        world = _training_world(ref, seed, w)
         k_ir = CameraIntrinsics.from_hfov(45.0, *ref.ir_px)
         with InfraredChain(
             world, "heliv", k_ir, r_ir.spawn(1)[0], model=ir_model, supersample=ref.ir_supersample
@@ -312,11 +316,7 @@ def _visual_training(
     hits = np.zeros((0, len(VISUAL_SENSITIVITIES)), bool)
     in_view: list[bool] = []
     for w in range(n_worlds):
-        world_seed = seed * 1000 + 500 + w  # the IR training fields
-        world = build_world(
-            reference_world_config(ref, world_seed), np.random.default_rng(world_seed)
-        )
-        _park(world, "marvin")
+        world = _training_world(ref, seed, w)
         with VisualChain(
             world,
             "heliv",

@@ -519,7 +519,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cal.add_argument(
         "--visual-rule",
-        choices=("chen", "chen_daylight", "chen_local", "celik"),
+        choices=("chen", "chen_daylight", "chen_local", "celik"),  # sensors.segmentation.RULES
         help="the visual segmenter's fire-colour rule (default: chen)",
     )
     cal.add_argument("--quick", action="store_true", help="one world, a few views (a smoke test)")

@@ -257,3 +257,14 @@ def test_the_crash_log_never_lands_among_a_users_files(monkeypatch, tmp_path, ca
     assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]
     err = capsys.readouterr().err
     assert tempfile.gettempdir() in err and "firebench-error.log" in err
+
+
+def test_calibrate_choices_are_the_packages_own():
+    # the parser lists them literally (it imports nothing heavy); they must stay the same
+    from scenarios.cli import build_parser
+    from sensors.chains import RENDERINGS
+    from sensors.segmentation import RULES
+
+    sub = build_parser()._subparsers._group_actions[0].choices["calibrate"]
+    opts = {a.dest: a.choices for a in sub._actions if a.choices}
+    assert tuple(opts["visual_rule"]) == RULES and tuple(opts["rendering"]) == RENDERINGS
