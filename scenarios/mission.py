@@ -93,6 +93,10 @@ from sensors.truth import uv_fire_in_view
 from sensors.uv import UVDetector, UVDetectorModel
 
 REFERENCE_CALIBRATION = Path(__file__).parent / "data" / "calibration.json"
+#: The reference set measured with the physically based visual chain (``firebench calibrate
+#: --rendering physical --visual-rule chen_local``, seed 0): a scenario whose visual camera
+#: renders ``physical`` takes its trained IR threshold and visual rule from it.
+REFERENCE_CALIBRATION_PHYSICAL = Path(__file__).parent / "data" / "calibration_physical.json"
 _SNAPSHOT_FRAMES = 6  # sample sensor frames kept for the report, at least
 _SNAPSHOT_SPACING_S = 15.0  # this far apart in time
 # The cameras take frames once the confirmer is within this factor of the orbit's slant range:
@@ -379,8 +383,18 @@ def _pose(sp) -> Pose:
 
 
 def _calibration(s: Scenario):
-    """The scenario's calibration file (validated), or the committed reference one."""
-    path = resolve(s, s.fuser.calibration) if s.fuser.calibration else REFERENCE_CALIBRATION
+    """The scenario's calibration file (validated), or the committed reference one.
+
+    The reference one is the physical chain's when the confirmer's visual camera renders
+    ``physical`` (its segmenter then uses the rule trained there), else the lit one.
+    """
+    if s.fuser.calibration:
+        path = resolve(s, s.fuser.calibration)
+    else:
+        confirmer = s.vehicle("confirmer")
+        visual = confirmer.sensors.visual if confirmer is not None else None
+        physical = visual is not None and visual.rendering == "physical"
+        path = REFERENCE_CALIBRATION_PHYSICAL if physical else REFERENCE_CALIBRATION
     if not path.is_file():
         return None
     try:

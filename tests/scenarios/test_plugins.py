@@ -212,3 +212,25 @@ def test_a_calibration_that_trained_the_visual_rule_configures_the_segmenter(tmp
     for f in frames:
         want = segment_visual(f, buf, rule="chen_local", colour_params=params)
         assert np.array_equal(seg.segment_visual(f), want)
+
+
+def test_a_physical_visual_camera_takes_the_physical_reference_calibration():
+    import dataclasses
+
+    from scenarios.mission import REFERENCE_CALIBRATION_PHYSICAL
+
+    phys = load_calibration(REFERENCE_CALIBRATION_PHYSICAL)
+    assert phys.meta["reference_set"]["visual_rendering"] == "physical"
+    s = prepare("tower_watch", quick=True)
+    fleet = []
+    for v in s.fleet:
+        if v.sensors.visual is not None:
+            vis = dataclasses.replace(v.sensors.visual, rendering="physical")
+            v = dataclasses.replace(v, sensors=dataclasses.replace(v.sensors, visual=vis))
+        fleet.append(v)
+    geo = GridGeometry.flat((100.0, 100.0), 1.0, (20, 30))
+    seg, _, _ = make_plugins(dataclasses.replace(s, fleet=tuple(fleet)), geo)
+    assert seg.visual_rule == phys.meta["visual_rule"] == "chen_local"
+    assert seg.visual_colour_params == pytest.approx(phys.meta["visual_colour_params"])
+    lit, _, _ = make_plugins(s, geo)  # the bundled scenario renders lit colours: Chen
+    assert lit.visual_rule == "chen" and lit.visual_colour_params == {}
