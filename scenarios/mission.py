@@ -795,6 +795,7 @@ class _Mission:
                     "warm_up": warming,
                     "sensor": cam,
                     "image": frame.display,
+                    "input": frame.image,  # what the segmenter read
                     "raw": frame.raw,
                     "truth": frame.truth,
                     "depth_m": frame.depth_m,

@@ -346,16 +346,18 @@ def load_synthetic(folder: Path) -> tuple[list[Clip], list[Clip], str | None]:
 def _synthetic_frame(entry: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(image, raw, truth)`` of a dataset entry.
 
-    The image is the raw array itself (RGB uint8 for visual, uint16 counts for IR), returned
-    twice for symmetry with the callers.
+    The image is what the mission's segmenter read (RGB uint8 for visual, uint16 counts for
+    IR); the raw array is the sensor's own (for the physical visual chain its uint16 DN).
+    Datasets written before the image was stored have the segmenter's input as ``raw``.
     """
     path = entry["folder"] / entry["arrays"]
     try:
         with np.load(path) as arrays:
             raw, truth = arrays["raw"], arrays["truth"].astype(bool)
+            image = arrays["image"] if "image" in arrays.files else raw
     except (OSError, KeyError, ValueError) as exc:
         raise RealCheckError(f"{path}: not a dataset frame with raw and truth ({exc})") from None
-    return raw, raw, truth
+    return image, raw, truth
 
 
 # ----------------------------------------------------------------------------- scoring

@@ -282,7 +282,12 @@ def write_run(
 
 
 def write_dataset(log: MissionLog, out: Path) -> Path:
-    """Every camera frame with its ground-truth mask, depth and poses (PNG, NPZ, index.json)."""
+    """Every camera frame with its ground-truth mask, depth and poses (PNG, NPZ, index.json).
+
+    Each NPZ holds ``image`` (what the segmenter read: sRGB uint8, or IR counts), ``raw``
+    (the sensor's own output: the physical visual chain's uint16 DN), ``depth_m`` and
+    ``truth``; the PNG is the display image.
+    """
     out.mkdir(parents=True, exist_ok=True)
     index = []
     for i, item in enumerate(log.dataset):
@@ -293,7 +298,13 @@ def write_dataset(log: MissionLog, out: Path) -> Path:
         )
         _atomic_png(out / f"{stem}_mask.png", item["truth"].astype(np.uint8) * 255)
         tmp = out / f"{stem}.tmp.npz"
-        np.savez_compressed(tmp, raw=item["raw"], depth_m=item["depth_m"], truth=item["truth"])
+        np.savez_compressed(
+            tmp,
+            image=item.get("input", item["raw"]),
+            raw=item["raw"],
+            depth_m=item["depth_m"],
+            truth=item["truth"],
+        )
         tmp.replace(out / f"{stem}.npz")
         pt, pe, k = item["pose_true"], item["pose_estimate"], item["intrinsics"]
         index.append(

@@ -207,3 +207,19 @@ def test_bad_inputs_at_scoring_time_and_on_the_command_line(tmp_path, capsys):
     assert "no index.json" in capsys.readouterr().err
     with pytest.raises(RealCheckError, match="exactly one of --scenario and --synthetic"):
         run_realcheck(real, tmp_path / "o3")
+
+
+def test_a_physical_dataset_frame_is_read_as_the_image_the_segmenter_saw(tmp_path):
+    # the physical visual chain's raw output is uint16 DN; the dataset's image is the sRGB
+    # frame the mission segmented, and realcheck reads that (older datasets: raw)
+    from scenarios.realcheck import _synthetic_frame
+
+    rgb = np.full((8, 8, 3), 120, np.uint8)
+    dn = np.full((8, 8, 3), 3000, np.uint16)
+    truth = np.zeros((8, 8), bool)
+    np.savez(tmp_path / "a.npz", image=rgb, raw=dn, depth_m=np.ones((8, 8)), truth=truth)
+    np.savez(tmp_path / "b.npz", raw=rgb, depth_m=np.ones((8, 8)), truth=truth)
+    image, raw, _ = _synthetic_frame({"folder": tmp_path, "arrays": "a.npz"})
+    assert image.dtype == np.uint8 and raw.dtype == np.uint16
+    image, raw, _ = _synthetic_frame({"folder": tmp_path, "arrays": "b.npz"})
+    assert image.dtype == np.uint8 and np.array_equal(image, raw)
