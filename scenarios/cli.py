@@ -520,7 +520,8 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument(
         "--visual-rule",
         choices=("chen", "chen_daylight", "chen_local", "celik"),  # sensors.segmentation.RULES
-        help="the visual segmenter's fire-colour rule (default: chen)",
+        help="the visual segmenter's fire-colour rule (default: chen; chen_local's "
+        "sensitivity is trained on the training fields at 3%% false frames)",
     )
     cal.add_argument("--quick", action="store_true", help="one world, a few views (a smoke test)")
     cal.add_argument("--quiet", action="store_true", help="no progress messages")
