@@ -221,9 +221,11 @@ class CameraSpec:
         hfov_deg: horizontal field of view, degrees.
         supersample: IR only: render at this many samples per pixel side (sub-pixel flames).
         rendering: visual only: ``lit_colours`` (MuJoCo's lit 8-bit colours taken as linear
-            light, the bench's images so far) or ``physical`` (the HDR radiance pass of
-            :mod:`scenes.radiance` through the auto-exposed camera: issue 13, being built;
-            several times slower on the CPU for now).
+            light, the default so far) or ``physical`` (the HDR radiance pass of
+            :mod:`scenes.radiance` through the auto-exposed camera, about twice the lit
+            frame's cost on the CPU; without a ``fuser.calibration`` the mission then takes
+            the physical reference calibration, whose trained ``chen_local`` rule the
+            bundled segmenter uses).
     """
 
     rate_hz: float = 1.0
