@@ -313,7 +313,7 @@ def _visual_training(
     """
     n_worlds = max(1, ref.ir_training_worlds)
     r_views = np.random.default_rng([seed, 9])
-    hits = np.zeros((0, len(VISUAL_SENSITIVITIES)), bool)
+    rows: list[list[bool]] = []
     in_view: list[bool] = []
     for w in range(n_worlds):
         world = _training_world(ref, seed, w)
@@ -343,10 +343,11 @@ def _visual_training(
                     for img in frames:
                         seg = segment_visual(img, buffer, rule="chen_local", colour_params=params)
                     row.append(bool(seg.any()))
-                hits = np.vstack([hits, np.array(row)[None, :]])
+                rows.append(row)
                 in_view.append(bool(f.truth.any()))
         say(f"visual training field {w + 1}/{n_worlds}: {done} views")
     fire = np.array(in_view, bool)
+    hits = np.array(rows, bool).reshape(len(rows), len(VISUAL_SENSITIVITIES))
     curve = []
     for i, k in enumerate(VISUAL_SENSITIVITIES):
         p_d = float(hits[fire, i].mean()) if fire.any() else None

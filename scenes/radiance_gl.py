@@ -670,8 +670,6 @@ class GLRadianceShader:
             internal = {1: gl.GL_R32F, 2: gl.GL_RG32F, 3: gl.GL_RGB32F, 4: gl.GL_RGBA32F}[chans]
             fmt = {1: gl.GL_RED, 2: gl.GL_RG, 3: gl.GL_RGB, 4: gl.GL_RGBA}[chans]
             typ = gl.GL_FLOAT
-        elif a.dtype == np.uint8 and kind == "unorm":
-            internal, fmt, typ = gl.GL_RGB8, gl.GL_RGB, gl.GL_UNSIGNED_BYTE
         elif a.dtype == np.uint8:
             internal, fmt, typ = gl.GL_R8UI, gl.GL_RED_INTEGER, gl.GL_UNSIGNED_BYTE
         elif a.dtype == np.int32:
