@@ -796,14 +796,36 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{command}: environment: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
+    # A signal that lands inside a ctypes call (an OpenGL or EGL entry point) reaches Python
+    # as that call's ArgumentError, which a caller may report as something else (rendering
+    # unavailable); the handlers record it, so the exit is the signal's whatever was raised.
+    received: list[int] = []
+
     def on_term(signum, frame):
+        received.append(signum)
         raise _Terminated
 
-    previous = None
+    def on_int(signum, frame):
+        received.append(signum)
+        raise KeyboardInterrupt
+
+    previous = previous_int = None
     try:
         previous = signal.signal(signal.SIGTERM, on_term)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            previous_int = signal.signal(signal.SIGINT, on_int)
     except ValueError:  # not the main thread (e.g. called from a test's worker thread)
         pass
+
+    def signalled() -> int | None:
+        if signal.SIGTERM in received:
+            print(f"\n{command}: terminated (SIGTERM)", file=sys.stderr)
+            return EXIT_SIGTERM
+        if signal.SIGINT in received:
+            print(f"\n{command}: interrupted (SIGINT)", file=sys.stderr)
+            return EXIT_SIGINT
+        return None
+
     try:
         return args.func(args)
     except KeyboardInterrupt:
@@ -813,9 +835,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"\n{command}: terminated (SIGTERM)", file=sys.stderr)
         return EXIT_SIGTERM
     except input_error_types() as exc:
+        code = signalled()
+        if code is not None:
+            return code
         print(f"{command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:
+        code = signalled()
+        if code is not None:
+            return code
         log = _crash_log(args, traceback.format_exc())
         where = f"; traceback in {_ascii_path(log)}" if log else ""
         print(
@@ -827,6 +855,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        if previous_int is not None:
+            signal.signal(signal.SIGINT, previous_int)
 
 
 if __name__ == "__main__":

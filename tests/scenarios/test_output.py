@@ -341,3 +341,32 @@ def test_the_current_folder_is_never_an_output(tmp_path, monkeypatch):
     for path in (".", str(tmp_path), str(tmp_path.parent)):
         with pytest.raises(OutputError, match="the folder you are in"):
             check_output(path)
+
+
+def test_a_signal_inside_a_ctypes_call_still_exits_as_the_signal(monkeypatch, capsys):
+    """A SIGTERM landing in a ctypes call becomes that call's ArgumentError; a caller that
+    turns it into another error (OpenGL unavailable) must not hide the signal."""
+    import ctypes
+    import signal
+
+    from scenes.render import RenderingUnavailable
+
+    class Arg:
+        @classmethod
+        def from_param(cls, value):
+            os.kill(os.getpid(), signal.SIGTERM)  # the handler raises here, inside ctypes
+            return value
+
+    def calibrate(args):
+        fn = ctypes.CDLL(None).abs
+        fn.argtypes = [Arg]
+        try:
+            fn(1)
+        except Exception as exc:  # as open_gl_context reports any failure of the GL stack
+            raise RenderingUnavailable(f"OpenGL rendering is unavailable: {exc}") from None
+        return 0
+
+    monkeypatch.setattr(cli, "_calibrate", calibrate)
+    assert cli.main(["calibrate", "--quick", "--quiet"]) == 143
+    err = capsys.readouterr().err
+    assert "terminated (SIGTERM)" in err and "unavailable" not in err
